@@ -1,0 +1,40 @@
+//! The lean API of sous.
+//!
+//! Every skill, monitor and backend crate depends on this crate and nothing heavier: it holds the
+//! observation and command types of one control cycle, the [`Backend`] trait, the node traits
+//! ([`Skill`], [`Condition`], [`Monitor`]) with their lifecycle, the typed [`Blackboard`], and the
+//! parameter schemas ([`NodeSpec`], [`ParamSpec`]) that the registry uses to validate a tree before
+//! anything moves. It does not know how trees are parsed, how plugins are loaded, or which backend
+//! runs: a skill crate compiled against it links none of that.
+//!
+//! A node kind is made of a [`NodeSpec`] (name, kind, documented parameters) and a [`Factory`] that
+//! builds the node from its validated parameters, given as RON text. Packages of node kinds implement
+//! [`Package`] and register through a [`Registrar`].
+//!
+//! nalgebra is re-exported so that skills and backends agree on its version.
+
+pub mod backend;
+pub mod blackboard;
+pub mod motion;
+pub mod node;
+pub mod safety;
+pub mod schema;
+
+pub use backend::{
+    ARM_JOINTS, ArmInfo, ArmState, AudioBlock, Backend, BackendError, BackendInfo, Capabilities,
+    ClockKind, ContactState, GroundTruth, MicInfo, Observation,
+};
+pub use blackboard::{
+    Blackboard, BlackboardError, ClassProbabilities, Event, EventKind, KeyId, Value, ValueType,
+};
+pub use motion::{ArmCommand, GripperCommand, Wrench};
+pub use nalgebra;
+pub use node::{
+    ArmCommands, BuildContext, BuildError, Condition, Monitor, MonitorContext, NodeError, Skill,
+    Status, TickContext,
+};
+pub use safety::SafetyLimits;
+pub use schema::{
+    ConditionFactory, Factory, Literal, MonitorFactory, NodeKind, NodeSpec, Package, ParamSpec,
+    ParamType, RegisterError, Registrar, SkillFactory, format_float,
+};

@@ -1,0 +1,273 @@
+//! Parameter schemas and node descriptions: what the registry knows about each node kind.
+//!
+//! A node kind declares its parameters (name, type, default, documentation). The framework checks a
+//! tree's parameters against the schema before building anything, reporting every problem with its
+//! location, then hands the node its complete, validated parameters as RON text, which the node
+//! deserializes into its own configuration struct. The same RON text crosses the plugin ABI.
+
+use crate::node::{BuildContext, BuildError, Condition, Monitor, Skill};
+use serde::{Deserialize, Serialize};
+
+/// The type of one parameter.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum ParamType {
+    /// A real number, optionally bounded (inclusive).
+    Number {
+        /// Smallest allowed value.
+        min: Option<f64>,
+        /// Largest allowed value.
+        max: Option<f64>,
+    },
+    /// A whole number, optionally bounded (inclusive).
+    Integer {
+        /// Smallest allowed value.
+        min: Option<i64>,
+        /// Largest allowed value.
+        max: Option<i64>,
+    },
+    /// `true` or `false`.
+    Bool,
+    /// Any string.
+    Text,
+    /// One of a fixed set of names.
+    Choice(Vec<String>),
+    /// A fixed number of numbers, written as a tuple `(x, y, z)`.
+    Vector(usize),
+    /// The name of an arm of the robot setup.
+    Arm,
+    /// A path relative to the project root.
+    Path,
+    /// A blackboard key.
+    Key,
+    /// An event name.
+    Event,
+}
+
+impl ParamType {
+    /// An unbounded number.
+    pub const NUMBER: ParamType = ParamType::Number { min: None, max: None };
+
+    /// A number that must be positive or zero.
+    pub fn non_negative() -> ParamType {
+        ParamType::Number { min: Some(0.0), max: None }
+    }
+
+    /// A number within `[min, max]`.
+    pub fn range(min: f64, max: f64) -> ParamType {
+        ParamType::Number { min: Some(min), max: Some(max) }
+    }
+
+    /// How the type reads in messages and docs.
+    pub fn describe(&self) -> String {
+        fn bound<T: std::fmt::Display>(min: &Option<T>, max: &Option<T>) -> String {
+            match (min, max) {
+                (Some(a), Some(b)) => format!(" in [{a}, {b}]"),
+                (Some(a), None) => format!(" ≥ {a}"),
+                (None, Some(b)) => format!(" ≤ {b}"),
+                (None, None) => String::new(),
+            }
+        }
+        match self {
+            ParamType::Number { min, max } => format!("number{}", bound(min, max)),
+            ParamType::Integer { min, max } => format!("integer{}", bound(min, max)),
+            ParamType::Bool => "bool".into(),
+            ParamType::Text => "text".into(),
+            ParamType::Choice(c) => format!("one of {}", c.join(", ")),
+            ParamType::Vector(n) => format!("{n} numbers"),
+            ParamType::Arm => "arm name".into(),
+            ParamType::Path => "path".into(),
+            ParamType::Key => "blackboard key".into(),
+            ParamType::Event => "event name".into(),
+        }
+    }
+}
+
+/// A literal parameter value (a default, or a validated value).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum Literal {
+    /// A number.
+    Number(f64),
+    /// A whole number.
+    Integer(i64),
+    /// A boolean.
+    Bool(bool),
+    /// A string (also names: arms, choices, keys, events, paths).
+    Text(String),
+    /// A tuple of numbers.
+    Vector(Vec<f64>),
+}
+
+impl Literal {
+    /// The literal as RON text.
+    pub fn to_ron(&self) -> String {
+        match self {
+            Literal::Number(v) => format_float(*v),
+            Literal::Integer(v) => v.to_string(),
+            Literal::Bool(v) => v.to_string(),
+            Literal::Text(s) => format!("{s:?}"),
+            Literal::Vector(v) => {
+                let parts: Vec<String> = v.iter().map(|x| format_float(*x)).collect();
+                format!("({})", parts.join(", "))
+            }
+        }
+    }
+}
+
+/// A float as RON reads it back as a float (always with a decimal point or exponent).
+pub fn format_float(v: f64) -> String {
+    if v.is_finite() && v == v.trunc() && v.abs() < 1e15 {
+        format!("{v:.1}")
+    } else {
+        format!("{v:?}")
+    }
+}
+
+/// One declared parameter of a node kind.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ParamSpec {
+    /// The parameter's name in the tree file.
+    pub name: String,
+    /// Its type.
+    pub ty: ParamType,
+    /// Its default; `None` makes the parameter required.
+    pub default: Option<Literal>,
+    /// One sentence for people, with the unit.
+    pub doc: String,
+}
+
+impl ParamSpec {
+    /// A required parameter.
+    pub fn required(name: &str, ty: ParamType, doc: &str) -> Self {
+        ParamSpec { name: name.into(), ty, default: None, doc: doc.into() }
+    }
+
+    /// An optional parameter with a default.
+    pub fn optional(name: &str, ty: ParamType, default: Literal, doc: &str) -> Self {
+        ParamSpec { name: name.into(), ty, default: Some(default), doc: doc.into() }
+    }
+}
+
+/// What kind of node an entry builds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NodeKind {
+    /// An action that may run over many cycles ([`Skill`]).
+    Skill,
+    /// An instant check ([`Condition`]).
+    Condition,
+    /// A sensor-stream watcher ([`Monitor`]).
+    Monitor,
+}
+
+impl NodeKind {
+    /// The kind's name.
+    pub fn name(self) -> &'static str {
+        match self {
+            NodeKind::Skill => "skill",
+            NodeKind::Condition => "condition",
+            NodeKind::Monitor => "monitor",
+        }
+    }
+}
+
+/// The description of one node kind.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct NodeSpec {
+    /// Namespaced name, `family.node` (`motion.move_until_contact`); trees may use the part after the
+    /// last dot when it is unambiguous.
+    pub name: String,
+    /// Skill, condition or monitor.
+    pub kind: NodeKind,
+    /// One line for people.
+    pub summary: String,
+    /// The parameters.
+    pub params: Vec<ParamSpec>,
+}
+
+/// Builds a skill from its validated parameters (RON text).
+pub type SkillFactory =
+    Box<dyn Fn(&str, &mut BuildContext<'_>) -> Result<Box<dyn Skill>, BuildError> + Send + Sync>;
+/// Builds a condition from its validated parameters (RON text).
+pub type ConditionFactory =
+    Box<dyn Fn(&str, &mut BuildContext<'_>) -> Result<Box<dyn Condition>, BuildError> + Send + Sync>;
+/// Builds a monitor from its validated parameters (RON text).
+pub type MonitorFactory =
+    Box<dyn Fn(&str, &mut BuildContext<'_>) -> Result<Box<dyn Monitor>, BuildError> + Send + Sync>;
+
+/// How a node kind is built.
+pub enum Factory {
+    /// A skill factory.
+    Skill(SkillFactory),
+    /// A condition factory.
+    Condition(ConditionFactory),
+    /// A monitor factory.
+    Monitor(MonitorFactory),
+}
+
+impl std::fmt::Debug for Factory {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let kind = match self {
+            Factory::Skill(_) => "skill",
+            Factory::Condition(_) => "condition",
+            Factory::Monitor(_) => "monitor",
+        };
+        write!(f, "Factory::{kind}")
+    }
+}
+
+impl Factory {
+    /// The kind of node this factory builds.
+    pub fn kind(&self) -> NodeKind {
+        match self {
+            Factory::Skill(_) => NodeKind::Skill,
+            Factory::Condition(_) => NodeKind::Condition,
+            Factory::Monitor(_) => NodeKind::Monitor,
+        }
+    }
+}
+
+/// Why a registration was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum RegisterError {
+    /// Two entries share a name.
+    #[error("node kind `{name}` is registered twice: by {first} and by {second}")]
+    Duplicate {
+        /// The name.
+        name: String,
+        /// Where the first registration came from.
+        first: String,
+        /// Where the second one came from.
+        second: String,
+    },
+    /// The name does not have the form `family.node` of lower-case words.
+    #[error("node kind name `{0}` must look like `family.node` (lower case, digits, underscores)")]
+    BadName(String),
+    /// The factory builds another kind of node than the spec says.
+    #[error("node kind `{name}` is declared as a {declared} but its factory builds a {built}")]
+    KindMismatch {
+        /// The name.
+        name: String,
+        /// Kind in the spec.
+        declared: &'static str,
+        /// Kind of the factory.
+        built: &'static str,
+    },
+}
+
+/// Where node kinds are registered: the framework's registry implements it, so built-in node crates and
+/// dynamically loaded plugins register the same way.
+pub trait Registrar {
+    /// Registers one node kind.
+    fn register(&mut self, spec: NodeSpec, factory: Factory) -> Result<(), RegisterError>;
+}
+
+/// A node package: a named set of node kinds (`sous.motion`), as trees `require` them.
+pub trait Package {
+    /// The package id trees name in `requires` (`sous.motion`).
+    fn id(&self) -> &str;
+    /// The package version.
+    fn version(&self) -> &str;
+    /// Registers every node kind of the package.
+    fn register(&self, registrar: &mut dyn Registrar) -> Result<(), RegisterError>;
+}

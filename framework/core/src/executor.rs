@@ -1,0 +1,402 @@
+//! The executor: the fixed-rate cycle that runs a built tree on a backend.
+//!
+//! One cycle, at the backend's control rate and on its clock (simulated time on the simulator, wall
+//! time on hardware):
+//!
+//! 1. observe, and check the observation (sensor failure, force limit);
+//! 2. feed every monitor the new samples, and update those whose period has elapsed;
+//! 3. tick the tree;
+//! 4. pass the arms' commands through the safety envelope;
+//! 5. send them and advance one period;
+//! 6. record.
+//!
+//! Any monitor error, sensor failure, backend error or envelope violation is a safety stop: the tree is
+//! halted (every Running skill gets `halt()`), every arm is commanded to hold still at its measured
+//! pose, and the run ends with failure.
+
+use crate::build::{BuiltTree, MonitorSlot};
+use crate::engine::{Cycle, Transition, TransitionKind};
+use crate::recorder::Recorder;
+use crate::safety::{Envelope, SafetyLimits, SafetyStop};
+use crate::summary::SliceRecord;
+use serde::Serialize;
+use sous_api::{ArmCommand, ArmCommands, Backend, Blackboard, GroundTruth, MonitorContext, Observation, Status};
+
+/// How a run ended.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RunStatus {
+    /// The tree returned Success.
+    Success,
+    /// The tree returned Failure.
+    Failure,
+    /// The safety envelope, a sensor or a monitor stopped the run.
+    SafetyStop,
+    /// The run reached its time limit with the tree still Running.
+    TimeLimit,
+}
+
+/// Something worth telling the person watching a run.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Progress<'a> {
+    /// A leaf changed state.
+    Leaf {
+        /// What happened.
+        transition: Transition,
+        /// The leaf's path in the tree.
+        path: &'a str,
+        /// The error, for [`TransitionKind::Error`].
+        error: Option<&'a str>,
+    },
+    /// A monitor posted an event.
+    Event {
+        /// When.
+        t: f64,
+        /// Its kind.
+        kind: &'a str,
+        /// Who posted it.
+        source: &'a str,
+    },
+    /// The run was stopped for safety.
+    Safety(&'a SafetyStop),
+}
+
+/// Options of a run.
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    /// Longest run (s, backend clock) before it stops with [`RunStatus::TimeLimit`].
+    pub max_time: f64,
+    /// The safety limits.
+    pub safety: SafetyLimits,
+}
+
+impl Default for RunOptions {
+    fn default() -> Self {
+        RunOptions { max_time: 600.0, safety: SafetyLimits::default() }
+    }
+}
+
+/// A detected event, for the summary.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EventRecord {
+    /// When (s).
+    pub t: f64,
+    /// Its kind.
+    pub kind: String,
+    /// Who posted it.
+    pub source: String,
+}
+
+/// What a run did.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunReport {
+    /// How it ended.
+    pub status: RunStatus,
+    /// Backend time at the end (s).
+    pub t_end: f64,
+    /// Cycles run.
+    pub cycles: u64,
+    /// Largest measured force magnitude per arm (N).
+    pub peak_force: Vec<f64>,
+    /// Every event monitors posted.
+    pub events: Vec<EventRecord>,
+    /// Safety stops (at most one: the first ends the run).
+    pub safety_stops: Vec<SafetyStop>,
+    /// Skills halted.
+    pub halts: u64,
+    /// Leaves that failed with an error, with the error.
+    pub errors: Vec<(String, String)>,
+    /// Why the recording is incomplete, if it is.
+    pub recording_error: Option<String>,
+    /// Slices cut off, from the backend's ground truth.
+    pub slices: Vec<SliceRecord>,
+    /// The simulator's ground truth at the end, when the backend has one.
+    pub ground_truth: Option<GroundTruth>,
+}
+
+/// A callback told of every leaf transition, event and safety stop.
+pub type Observer<'o> = Box<dyn FnMut(&Progress<'_>) + 'o>;
+
+/// Runs a built tree on a backend.
+pub struct Executor<'o, B: Backend> {
+    backend: B,
+    tree: BuiltTree,
+    leaf_paths: Vec<String>,
+    envelope: Envelope,
+    options: RunOptions,
+    obs: Observation,
+    commands: ArmCommands,
+    next_update: Vec<f64>,
+    events_seen: usize,
+    report: RunReport,
+    recorder: Option<Recorder>,
+    observer: Option<Observer<'o>>,
+    finished: Option<RunStatus>,
+    t_start: f64,
+}
+
+impl<B: Backend> std::fmt::Debug for Executor<'_, B> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Executor").field("cycles", &self.report.cycles).field("finished", &self.finished).finish()
+    }
+}
+
+impl<'o, B: Backend> Executor<'o, B> {
+    /// Prepares a run: reads the first observation and commands every arm to hold where it is.
+    pub fn new(mut backend: B, tree: BuiltTree, leaf_paths: Vec<String>, options: RunOptions) -> Result<Self, String> {
+        options.safety.validate()?;
+        let mut obs = Observation::default();
+        backend.observe(&mut obs).map_err(|e| format!("cannot read the robot before starting: {e}"))?;
+        let holds: Vec<ArmCommand> = obs.arms.iter().map(|a| ArmCommand::hold(a.pose)).collect();
+        let info = backend.info().clone();
+        let t_start = backend.now();
+        let next_update = tree.monitors.iter().map(|_| t_start).collect();
+        Ok(Executor {
+            envelope: Envelope::new(options.safety.clone(), &info),
+            report: RunReport {
+                status: RunStatus::TimeLimit,
+                t_end: t_start,
+                cycles: 0,
+                peak_force: vec![0.0; info.arms.len()],
+                events: Vec::new(),
+                safety_stops: Vec::new(),
+                halts: 0,
+                errors: Vec::new(),
+                recording_error: None,
+                slices: Vec::new(),
+                ground_truth: None,
+            },
+            backend,
+            tree,
+            leaf_paths,
+            options,
+            obs,
+            commands: ArmCommands::new(holds),
+            next_update,
+            events_seen: 0,
+            recorder: None,
+            observer: None,
+            finished: None,
+            t_start,
+        })
+    }
+
+    /// Records the run into an MCAP file.
+    pub fn with_recorder(mut self, recorder: Recorder) -> Self {
+        self.recorder = Some(recorder);
+        self
+    }
+
+    /// Calls `f` for every leaf transition, event and safety stop.
+    pub fn with_observer(mut self, f: impl FnMut(&Progress<'_>) + 'o) -> Self {
+        self.observer = Some(Box::new(f));
+        self
+    }
+
+    /// The backend.
+    pub fn backend(&self) -> &B {
+        &self.backend
+    }
+
+    /// The blackboard.
+    pub fn blackboard(&self) -> &Blackboard {
+        &self.tree.blackboard
+    }
+
+    /// The latest observation.
+    pub fn observation(&self) -> &Observation {
+        &self.obs
+    }
+
+    /// The commands sent in the latest cycle.
+    pub fn commands(&self) -> &[ArmCommand] {
+        self.commands.as_slice()
+    }
+
+    /// Whether a leaf is Running.
+    pub fn is_running(&self, leaf: usize) -> bool {
+        self.tree.engine.is_running(leaf)
+    }
+
+    /// Transitions of the latest cycle.
+    pub fn transitions(&self) -> &[Transition] {
+        self.tree.engine.transitions()
+    }
+
+    /// Runs one cycle; returns the run's end status once it has ended.
+    pub fn step(&mut self) -> Option<RunStatus> {
+        if let Some(s) = &self.finished {
+            return Some(s.clone());
+        }
+        self.tree.engine.clear_transitions();
+        let t = self.backend.now();
+        let dt = self.backend.info().control_period;
+        if let Err(e) = self.backend.observe(&mut self.obs) {
+            return Some(self.safety_stop(t, format!("robot or sensor failure: {e}")));
+        }
+        for (i, arm) in self.obs.arms.iter().enumerate() {
+            let f = arm.wrench.force.norm();
+            if f.is_finite() && f > self.report.peak_force[i] {
+                self.report.peak_force[i] = f;
+            }
+        }
+        if let Err(reason) = self.envelope.check_observation(&self.obs) {
+            return Some(self.safety_stop(t, reason));
+        }
+        if let Err(reason) = self.update_monitors(t) {
+            return Some(self.safety_stop(t, reason));
+        }
+        self.report_events();
+        let status = {
+            let mut cycle = Cycle {
+                t,
+                dt,
+                obs: &self.obs,
+                blackboard: &mut self.tree.blackboard,
+                commands: &mut self.commands,
+            };
+            self.tree.engine.tick_from(&mut cycle, self.t_start)
+        };
+        self.report_transitions();
+        if let Err(reason) = self.envelope.apply(&mut self.commands, &self.obs, dt) {
+            return Some(self.safety_stop(t, reason));
+        }
+        if let Err(e) = self.backend.step(self.commands.as_slice()) {
+            return Some(self.safety_stop(t, format!("the robot refused a command: {e}")));
+        }
+        self.report.cycles += 1;
+        // Ground truth is copied out, so it is polled at 100 Hz rather than every cycle.
+        if self.report.cycles.is_multiple_of(10) {
+            self.poll_slices(t);
+        }
+        if let Some(rec) = &mut self.recorder {
+            rec.cycle(t, &self.obs, self.commands.as_slice(), status, &mut self.tree.blackboard, &self.tree.engine);
+        }
+        let end = match status {
+            Status::Running if self.backend.now() - self.t_start >= self.options.max_time => Some(RunStatus::TimeLimit),
+            Status::Running => None,
+            Status::Success => Some(RunStatus::Success),
+            Status::Failure => Some(RunStatus::Failure),
+        };
+        if let Some(s) = end {
+            if s == RunStatus::TimeLimit {
+                self.halt_everything(t);
+            }
+            self.finish(s.clone());
+            return Some(s);
+        }
+        None
+    }
+
+    /// Runs cycles until the run ends, then returns its report.
+    pub fn run(mut self) -> (RunReport, B) {
+        while self.step().is_none() {}
+        self.into_report()
+    }
+
+    /// The report and the backend, once the run has ended (or as it stands).
+    pub fn into_report(mut self) -> (RunReport, B) {
+        if let Some(rec) = self.recorder.take()
+            && let Err(e) = rec.finish()
+        {
+            self.report.recording_error = Some(e.to_string());
+        }
+        (self.report, self.backend)
+    }
+
+    fn update_monitors(&mut self, t: f64) -> Result<(), String> {
+        let obs = &self.obs;
+        for (slot, next) in self.tree.monitors.iter_mut().zip(self.next_update.iter_mut()) {
+            slot.monitor.observe(obs);
+            if t + 1e-9 >= *next {
+                let mut ctx = MonitorContext { t, obs, blackboard: &mut self.tree.blackboard, source: slot.source };
+                run_monitor(slot, &mut ctx)?;
+                *next += slot.period;
+            }
+        }
+        Ok(())
+    }
+
+    fn report_events(&mut self) {
+        let bb = &self.tree.blackboard;
+        for e in &bb.events()[self.events_seen..] {
+            let rec =
+                EventRecord { t: e.t, kind: bb.event_name(e.kind).to_string(), source: bb.source_name(e.source).to_string() };
+            if let Some(obs) = &mut self.observer {
+                obs(&Progress::Event { t: rec.t, kind: &rec.kind, source: &rec.source });
+            }
+            if let Some(r) = &mut self.recorder {
+                r.event(&rec);
+            }
+            self.report.events.push(rec);
+        }
+        self.events_seen = bb.events().len();
+    }
+
+    fn report_transitions(&mut self) {
+        for tr in self.tree.engine.transitions() {
+            let path = self.leaf_paths.get(tr.leaf as usize).map(String::as_str).unwrap_or("?");
+            let error = self.tree.engine.leaf_error(tr.leaf as usize);
+            if tr.kind == TransitionKind::Error {
+                self.report.errors.push((path.to_string(), error.unwrap_or("").to_string()));
+            }
+            if let Some(obs) = &mut self.observer {
+                obs(&Progress::Leaf { transition: *tr, path, error: if tr.kind == TransitionKind::Error { error } else { None } });
+            }
+        }
+    }
+
+    fn halt_everything(&mut self, t: f64) {
+        let dt = self.backend.info().control_period;
+        let mut cycle = Cycle { t, dt, obs: &self.obs, blackboard: &mut self.tree.blackboard, commands: &mut self.commands };
+        self.tree.engine.halt_all(&mut cycle);
+        self.report_transitions();
+    }
+
+    fn safety_stop(&mut self, t: f64, reason: String) -> RunStatus {
+        self.tree.engine.clear_transitions();
+        self.halt_everything(t);
+        // Hold every arm where it is, whatever the tree commanded.
+        let holds: Vec<ArmCommand> = self.obs.arms.iter().map(|a| ArmCommand::hold(a.pose)).collect();
+        self.commands = ArmCommands::new(holds);
+        if self.commands.as_slice().iter().all(ArmCommand::is_valid) {
+            // The backend may have failed; a hold that cannot be sent leaves the robot's own stop in force.
+            let _ = self.backend.step(self.commands.as_slice());
+        }
+        let stop = SafetyStop { t, reason };
+        if let Some(obs) = &mut self.observer {
+            obs(&Progress::Safety(&stop));
+        }
+        if let Some(r) = &mut self.recorder {
+            r.safety(&stop);
+        }
+        self.report.safety_stops.push(stop);
+        self.finish(RunStatus::SafetyStop);
+        RunStatus::SafetyStop
+    }
+
+    fn poll_slices(&mut self, t: f64) {
+        if !self.backend.info().capabilities.ground_truth {
+            return;
+        }
+        if let Some(gt) = self.backend.ground_truth() {
+            for &thickness_m in gt.slices.iter().skip(self.report.slices.len()) {
+                self.report.slices.push(SliceRecord { t, thickness_m });
+            }
+        }
+    }
+
+    fn finish(&mut self, status: RunStatus) {
+        let t = self.backend.now();
+        self.poll_slices(t);
+        self.report.status = status.clone();
+        self.report.t_end = self.backend.now();
+        self.report.halts = self.tree.engine.halt_count();
+        self.report.ground_truth = self.backend.ground_truth();
+        self.finished = Some(status);
+    }
+}
+
+fn run_monitor(slot: &mut MonitorSlot, ctx: &mut MonitorContext<'_>) -> Result<(), String> {
+    slot.monitor.update(ctx).map_err(|e| format!("monitor `{}` failed: {e}", slot.name))
+}

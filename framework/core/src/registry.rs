@@ -1,0 +1,299 @@
+//! The node registry: one table for built-in and dynamically loaded node kinds.
+//!
+//! Every entry has a namespaced name (`motion.move_until_contact`), a kind, a documented parameter
+//! schema and its origin. Built-in packages and plugins register through the same [`Registrar`]
+//! trait; a second registration of a name is an error naming both origins, never a silent override.
+
+use crate::diag::did_you_mean;
+use sous_api::{Factory, NodeKind, NodeSpec, Package, RegisterError, Registrar};
+use std::collections::HashMap;
+use std::fmt;
+use std::path::PathBuf;
+
+/// Where a node kind comes from.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Origin {
+    /// Compiled into the `sous` binary, as part of a package.
+    Builtin {
+        /// The package id.
+        package: String,
+    },
+    /// Loaded from a plugin library.
+    Plugin {
+        /// The package id the plugin declares.
+        package: String,
+        /// The library file.
+        path: PathBuf,
+    },
+}
+
+impl Origin {
+    /// The package id.
+    pub fn package(&self) -> &str {
+        match self {
+            Origin::Builtin { package } | Origin::Plugin { package, .. } => package,
+        }
+    }
+}
+
+impl fmt::Display for Origin {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Origin::Builtin { package } => write!(f, "built-in package `{package}`"),
+            Origin::Plugin { package, path } => write!(f, "plugin `{package}` ({})", path.display()),
+        }
+    }
+}
+
+/// One registered node kind.
+#[derive(Debug)]
+pub struct Entry {
+    /// Its description and parameter schema.
+    pub spec: NodeSpec,
+    /// How to build it.
+    pub factory: Factory,
+    /// Where it comes from.
+    pub origin: Origin,
+}
+
+/// A package known to the registry.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct PackageInfo {
+    /// Its id (`sous.motion`).
+    pub id: String,
+    /// Its version.
+    pub version: String,
+    /// Where it comes from.
+    pub origin: Origin,
+}
+
+/// Why a name did not resolve to one entry.
+#[derive(Debug, Clone, PartialEq)]
+pub enum LookupError {
+    /// No entry has this name.
+    NotFound {
+        /// A suggestion, when a name is close.
+        hint: Option<String>,
+    },
+    /// The short name matches several entries.
+    Ambiguous(Vec<String>),
+}
+
+/// The registry of node kinds.
+#[derive(Debug, Default)]
+pub struct Registry {
+    entries: Vec<Entry>,
+    by_name: HashMap<String, usize>,
+    packages: Vec<PackageInfo>,
+    registering: Option<Origin>,
+}
+
+impl Registry {
+    /// An empty registry.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// A registry holding the framework's own package (`sous.core`).
+    pub fn with_core() -> Self {
+        let mut r = Self::new();
+        // The core package's names are fixed literals, checked by the registry invariant test.
+        if let Err(err) = r.add_package(&crate::builtin::CorePackage, Origin::Builtin { package: "sous.core".into() }) {
+            tracing::error!("core package failed to register: {err}");
+        }
+        r
+    }
+
+    /// Registers every node kind of a package, recording `origin` for each.
+    pub fn add_package(&mut self, package: &dyn Package, origin: Origin) -> Result<(), RegisterError> {
+        if let Some(existing) = self.packages.iter().find(|p| p.id == package.id()) {
+            return Err(RegisterError::Duplicate {
+                name: package.id().to_string(),
+                first: existing.origin.to_string(),
+                second: origin.to_string(),
+            });
+        }
+        self.registering = Some(origin.clone());
+        let result = package.register(self);
+        self.registering = None;
+        result?;
+        self.packages.push(PackageInfo { id: package.id().into(), version: package.version().into(), origin });
+        Ok(())
+    }
+
+    /// Registers one entry with an explicit origin (plugins use this).
+    pub fn insert(&mut self, spec: NodeSpec, factory: Factory, origin: Origin) -> Result<(), RegisterError> {
+        validate_name(&spec.name)?;
+        if factory.kind() != spec.kind {
+            return Err(RegisterError::KindMismatch {
+                name: spec.name,
+                declared: spec.kind.name(),
+                built: factory.kind().name(),
+            });
+        }
+        if let Some(&i) = self.by_name.get(&spec.name) {
+            return Err(RegisterError::Duplicate {
+                name: spec.name,
+                first: self.entries[i].origin.to_string(),
+                second: origin.to_string(),
+            });
+        }
+        self.by_name.insert(spec.name.clone(), self.entries.len());
+        self.entries.push(Entry { spec, factory, origin });
+        Ok(())
+    }
+
+    /// Records a package whose entries were inserted one by one (plugins).
+    pub fn add_package_info(&mut self, info: PackageInfo) -> Result<(), RegisterError> {
+        if let Some(existing) = self.packages.iter().find(|p| p.id == info.id) {
+            return Err(RegisterError::Duplicate {
+                name: info.id.clone(),
+                first: existing.origin.to_string(),
+                second: info.origin.to_string(),
+            });
+        }
+        self.packages.push(info);
+        Ok(())
+    }
+
+    /// Every entry, in registration order.
+    pub fn entries(&self) -> &[Entry] {
+        &self.entries
+    }
+
+    /// Every package.
+    pub fn packages(&self) -> &[PackageInfo] {
+        &self.packages
+    }
+
+    /// The package with this id.
+    pub fn package(&self, id: &str) -> Option<&PackageInfo> {
+        self.packages.iter().find(|p| p.id == id)
+    }
+
+    /// Finds an entry by its full name, or by the part after its last dot when only one entry has it.
+    pub fn lookup(&self, name: &str) -> Result<&Entry, LookupError> {
+        if let Some(&i) = self.by_name.get(name) {
+            return Ok(&self.entries[i]);
+        }
+        let matches: Vec<&Entry> = self.entries.iter().filter(|e| short_name(&e.spec.name) == name).collect();
+        match matches.as_slice() {
+            [one] => Ok(one),
+            [] => {
+                let candidates = self.entries.iter().flat_map(|e| [e.spec.name.as_str(), short_name(&e.spec.name)]);
+                Err(LookupError::NotFound { hint: did_you_mean(name, candidates) })
+            }
+            many => Err(LookupError::Ambiguous(many.iter().map(|e| e.spec.name.clone()).collect())),
+        }
+    }
+
+    /// The names of every entry of `kind`.
+    pub fn names_of(&self, kind: NodeKind) -> Vec<&str> {
+        self.entries.iter().filter(|e| e.spec.kind == kind).map(|e| e.spec.name.as_str()).collect()
+    }
+
+    /// Markdown documentation of every entry, generated from the schemas.
+    pub fn markdown(&self) -> String {
+        let mut out = String::from("# sous node kinds\n\nGenerated by `sous nodes --markdown` from the registry.\n");
+        for e in &self.entries {
+            out.push_str(&format!(
+                "\n## `{}` ({})\n\n{}\n\nFrom {}.\n",
+                e.spec.name,
+                e.spec.kind.name(),
+                e.spec.summary,
+                e.origin
+            ));
+            if e.spec.params.is_empty() {
+                out.push_str("\nNo parameters.\n");
+                continue;
+            }
+            out.push_str("\n| parameter | type | default | meaning |\n|---|---|---|---|\n");
+            for p in &e.spec.params {
+                let default = p.default.as_ref().map(|d| format!("`{}`", d.to_ron())).unwrap_or_else(|| "required".into());
+                out.push_str(&format!("| `{}` | {} | {} | {} |\n", p.name, p.ty.describe(), default, p.doc));
+            }
+        }
+        out
+    }
+}
+
+impl Registrar for Registry {
+    fn register(&mut self, spec: NodeSpec, factory: Factory) -> Result<(), RegisterError> {
+        let origin = self.registering.clone().unwrap_or(Origin::Builtin { package: "unknown".into() });
+        self.insert(spec, factory, origin)
+    }
+}
+
+/// The part of a namespaced name after its last dot.
+pub fn short_name(name: &str) -> &str {
+    name.rsplit('.').next().unwrap_or(name)
+}
+
+/// Checks that a name looks like `family.node`: lower-case letters, then dot-separated words of
+/// lower-case letters, digits and underscores.
+pub fn validate_name(name: &str) -> Result<(), RegisterError> {
+    let mut parts = name.split('.');
+    let first_ok = parts.next().is_some_and(|p| !p.is_empty() && p.chars().all(|c| c.is_ascii_lowercase()));
+    let rest: Vec<&str> = parts.collect();
+    let rest_ok = !rest.is_empty()
+        && rest.iter().all(|p| {
+            !p.is_empty() && p.chars().all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_')
+        });
+    if first_ok && rest_ok { Ok(()) } else { Err(RegisterError::BadName(name.to_string())) }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sous_api::{Condition, NodeError, TickContext};
+
+    struct Never;
+    impl Condition for Never {
+        fn check(&mut self, _ctx: &mut TickContext<'_>) -> Result<bool, NodeError> {
+            Ok(false)
+        }
+    }
+
+    fn spec(name: &str) -> NodeSpec {
+        NodeSpec { name: name.into(), kind: NodeKind::Condition, summary: "never true".into(), params: vec![] }
+    }
+
+    fn factory() -> Factory {
+        Factory::Condition(Box::new(|_, _| Ok(Box::new(Never))))
+    }
+
+    #[test]
+    fn a_duplicate_name_is_refused_naming_both_origins() {
+        let mut r = Registry::new();
+        let a = Origin::Builtin { package: "test.a".into() };
+        let b = Origin::Plugin { package: "test.b".into(), path: "libb.so".into() };
+        r.insert(spec("test.never"), factory(), a).expect("first registration");
+        let err = r.insert(spec("test.never"), factory(), b).expect_err("duplicate");
+        let RegisterError::Duplicate { first, second, .. } = &err else { panic!("{err:?}") };
+        assert!(first.contains("test.a") && second.contains("libb.so"), "{err}");
+        assert_eq!(r.entries().len(), 1);
+    }
+
+    #[test]
+    fn names_must_be_namespaced_lower_case() {
+        for bad in ["never", "Test.never", "test.", "test..x", "test.Never", ".x"] {
+            assert!(validate_name(bad).is_err(), "{bad} accepted");
+        }
+        for good in ["test.never", "motion.move_until_contact", "a.b.c2"] {
+            assert!(validate_name(good).is_ok(), "{good} refused");
+        }
+    }
+
+    #[test]
+    fn short_names_resolve_when_unique_and_suggest_otherwise() {
+        let mut r = Registry::new();
+        let o = Origin::Builtin { package: "test".into() };
+        r.insert(spec("test.never"), factory(), o.clone()).expect("register");
+        r.insert(spec("other.never"), factory(), o.clone()).expect("register");
+        r.insert(spec("test.contact"), factory(), o).expect("register");
+        assert_eq!(r.lookup("contact").map(|e| e.spec.name.as_str()), Ok("test.contact"));
+        assert!(matches!(r.lookup("never"), Err(LookupError::Ambiguous(v)) if v.len() == 2));
+        let Err(LookupError::NotFound { hint }) = r.lookup("contcat") else { panic!("found") };
+        assert!(hint.is_some_and(|h| h.contains("contact")));
+    }
+}
