@@ -1,0 +1,664 @@
+//! Robot kinematics from URDF: forward kinematics, geometric Jacobian, damped-least-squares inverse
+//! kinematics.
+//!
+//! A [`RobotModel`] is read from a URDF file (urdf-rs); a [`Chain`] is the serial path from one link to
+//! another (usually from the base to a flange or tool link). Fixed joints along the path are folded into
+//! the origins of the movable joints, so evaluating a chain costs one rigid transform per movable joint.
+//! Everything is plain nalgebra 0.35, so callers share one set of math types with `sous-api`.
+//!
+//! Conventions, those of URDF: a joint's origin `rpy` is `Rz(yaw)·Ry(pitch)·Rx(roll)`; a revolute joint
+//! turns about its `axis` in the joint frame; the Jacobian is expressed in the chain's base frame, linear
+//! rows first (`v = J_v q̇`, `ω = J_ω q̇`), with the linear part taken at the tip's origin.
+//!
+//! Errors that come from a file name the file and, where the offending element can be found in its text,
+//! the line and column, so a command line can print `path:line:col: message`.
+
+use nalgebra::{
+    DVector, Isometry3, Matrix6, Matrix6xX, Translation3, Unit, UnitQuaternion, Vector3, Vector6,
+};
+use std::path::{Path, PathBuf};
+
+/// Why a URDF could not be used or a kinematic query could not be answered.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum KinError {
+    /// The file could not be read.
+    #[error("{path}: cannot read: {message}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// What the operating system said.
+        message: String,
+    },
+    /// The file is not valid URDF (XML syntax or schema).
+    #[error("{path}: not a valid URDF: {message}")]
+    Parse {
+        /// The file (or `<string>`).
+        path: PathBuf,
+        /// What the URDF parser said.
+        message: String,
+    },
+    /// The URDF is well formed but describes something sous cannot use; located where possible.
+    #[error("{path}:{line}:{col}: {message}")]
+    Invalid {
+        /// The file (or `<string>`).
+        path: PathBuf,
+        /// 1-based line of the offending element (0 when it could not be found).
+        line: usize,
+        /// 1-based column of the offending element (0 when it could not be found).
+        col: usize,
+        /// What is wrong.
+        message: String,
+    },
+    /// No link of that name; the message lists the links there are.
+    #[error("no link named `{name}`{hint}")]
+    UnknownLink {
+        /// The name asked for.
+        name: String,
+        /// A "did you mean" hint, or the list of links.
+        hint: String,
+    },
+    /// A joint vector of the wrong length.
+    #[error("expected {expected} joint values, got {got}")]
+    DofMismatch {
+        /// The chain's number of movable joints.
+        expected: usize,
+        /// The number given.
+        got: usize,
+    },
+    /// A joint value that is not a finite number.
+    #[error("joint value {index} is not finite ({value})")]
+    NotFinite {
+        /// Index of the joint.
+        index: usize,
+        /// The value.
+        value: f64,
+    },
+}
+
+/// How a movable joint moves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum JointKind {
+    /// Turns about its axis, within limits.
+    Revolute,
+    /// Turns about its axis without limits.
+    Continuous,
+    /// Slides along its axis.
+    Prismatic,
+}
+
+/// Position, velocity and effort limits of one joint, from the URDF `<limit>` element.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointLimits {
+    /// Lowest position (rad or m); `-inf` for a continuous joint.
+    pub lower: f64,
+    /// Highest position (rad or m); `+inf` for a continuous joint.
+    pub upper: f64,
+    /// Largest speed (rad/s or m/s).
+    pub velocity: f64,
+    /// Largest effort (Nm or N).
+    pub effort: f64,
+}
+
+impl JointLimits {
+    /// `q` moved into `[lower, upper]`.
+    pub fn clamp(&self, q: f64) -> f64 {
+        q.clamp(self.lower, self.upper)
+    }
+}
+
+/// One movable joint of a chain, with every fixed transform before it folded into its origin.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ChainJoint {
+    /// The joint's name in the URDF.
+    pub name: String,
+    /// Transform from the previous movable joint's frame (or the chain base) to this joint's frame at q = 0.
+    pub origin: Isometry3<f64>,
+    /// Axis of motion in the joint frame.
+    pub axis: Unit<Vector3<f64>>,
+    /// Revolute, continuous or prismatic.
+    pub kind: JointKind,
+    /// Limits from the URDF.
+    pub limits: JointLimits,
+}
+
+impl ChainJoint {
+    fn motion(&self, q: f64) -> Isometry3<f64> {
+        match self.kind {
+            JointKind::Revolute | JointKind::Continuous => Isometry3::from_parts(
+                Translation3::identity(),
+                UnitQuaternion::from_axis_angle(&self.axis, q),
+            ),
+            JointKind::Prismatic => Isometry3::from_parts(
+                Translation3::from(self.axis.into_inner() * q),
+                UnitQuaternion::identity(),
+            ),
+        }
+    }
+}
+
+#[derive(Debug, Clone)]
+struct UrdfJoint {
+    name: String,
+    parent: String,
+    child: String,
+    origin: Isometry3<f64>,
+    axis: Vector3<f64>,
+    kind: Option<JointKind>,
+    limits: JointLimits,
+}
+
+/// A robot read from URDF: its links and the joints between them.
+#[derive(Debug, Clone)]
+pub struct RobotModel {
+    name: String,
+    source: PathBuf,
+    links: Vec<String>,
+    joints: Vec<UrdfJoint>,
+}
+
+/// Finds `name="<value>"` in a URDF text, to give a located error (1-based line and column).
+fn locate(text: &str, attr_value: &str) -> (usize, usize) {
+    for quote in ['"', '\''] {
+        let needle = format!("name={quote}{attr_value}{quote}");
+        if let Some(pos) = text.find(&needle) {
+            let before = &text[..pos];
+            let line = before.matches('\n').count() + 1;
+            let col = pos - before.rfind('\n').map_or(0, |p| p + 1) + 1;
+            return (line, col);
+        }
+    }
+    (0, 0)
+}
+
+fn pose_to_isometry(pose: &urdf_rs::Pose) -> Isometry3<f64> {
+    let [x, y, z] = pose.xyz.0;
+    let [r, p, yaw] = pose.rpy.0;
+    Isometry3::from_parts(
+        Translation3::new(x, y, z),
+        UnitQuaternion::from_euler_angles(r, p, yaw),
+    )
+}
+
+/// Levenshtein distance, for "did you mean" hints on link names.
+fn edit_distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut prev: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut cur = vec![i + 1; b.len() + 1];
+        for (j, cb) in b.iter().enumerate() {
+            let cost = usize::from(ca != *cb);
+            cur[j + 1] = (prev[j] + cost).min(prev[j + 1] + 1).min(cur[j] + 1);
+        }
+        prev = cur;
+    }
+    prev[b.len()]
+}
+
+impl RobotModel {
+    /// Reads a URDF file.
+    pub fn from_urdf_file(path: impl AsRef<Path>) -> Result<Self, KinError> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|e| KinError::Io {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        Self::from_urdf_str(&text, path)
+    }
+
+    /// Reads URDF text; `source` names it in error messages.
+    pub fn from_urdf_str(text: &str, source: impl AsRef<Path>) -> Result<Self, KinError> {
+        let source = source.as_ref().to_path_buf();
+        let robot = urdf_rs::read_from_string(text).map_err(|e| KinError::Parse {
+            path: source.clone(),
+            message: e.to_string(),
+        })?;
+        let invalid = |name: &str, message: String| {
+            let (line, col) = locate(text, name);
+            KinError::Invalid { path: source.clone(), line, col, message }
+        };
+        let links: Vec<String> = robot.links.iter().map(|l| l.name.clone()).collect();
+        let mut joints = Vec::with_capacity(robot.joints.len());
+        for j in &robot.joints {
+            for end in [&j.parent.link, &j.child.link] {
+                if !links.iter().any(|l| l == end) {
+                    return Err(invalid(
+                        &j.name,
+                        format!("joint `{}` refers to link `{end}`, which is not defined", j.name),
+                    ));
+                }
+            }
+            if joints.iter().any(|o: &UrdfJoint| o.child == j.child.link) {
+                return Err(invalid(
+                    &j.name,
+                    format!("link `{}` has two parent joints; a URDF must be a tree", j.child.link),
+                ));
+            }
+            let kind = match j.joint_type {
+                urdf_rs::JointType::Fixed => None,
+                urdf_rs::JointType::Revolute => Some(JointKind::Revolute),
+                urdf_rs::JointType::Continuous => Some(JointKind::Continuous),
+                urdf_rs::JointType::Prismatic => Some(JointKind::Prismatic),
+                ref other => {
+                    return Err(invalid(
+                        &j.name,
+                        format!(
+                            "joint `{}` is of type {other:?}; sous supports revolute, continuous, prismatic and fixed joints",
+                            j.name
+                        ),
+                    ));
+                }
+            };
+            let axis = Vector3::from(j.axis.xyz.0);
+            if kind.is_some() && !(axis.norm() > 1e-9 && axis.iter().all(|v| v.is_finite())) {
+                return Err(invalid(&j.name, format!("joint `{}` has a zero or invalid axis", j.name)));
+            }
+            let origin = pose_to_isometry(&j.origin);
+            if !origin.translation.vector.iter().all(|v| v.is_finite())
+                || !origin.rotation.coords.iter().all(|v| v.is_finite())
+            {
+                return Err(invalid(&j.name, format!("joint `{}` has a non-finite origin", j.name)));
+            }
+            let limits = match kind {
+                Some(JointKind::Continuous) => JointLimits {
+                    lower: f64::NEG_INFINITY,
+                    upper: f64::INFINITY,
+                    velocity: j.limit.velocity,
+                    effort: j.limit.effort,
+                },
+                _ => JointLimits {
+                    lower: j.limit.lower,
+                    upper: j.limit.upper,
+                    velocity: j.limit.velocity,
+                    effort: j.limit.effort,
+                },
+            };
+            if matches!(kind, Some(JointKind::Revolute | JointKind::Prismatic)) {
+                if !(limits.lower.is_finite() && limits.upper.is_finite() && limits.lower <= limits.upper) {
+                    return Err(invalid(
+                        &j.name,
+                        format!(
+                            "joint `{}` has limits lower = {}, upper = {}; lower must not exceed upper",
+                            j.name, limits.lower, limits.upper
+                        ),
+                    ));
+                }
+                if !(limits.velocity > 0.0) {
+                    return Err(invalid(
+                        &j.name,
+                        format!("joint `{}` needs a positive velocity limit, got {}", j.name, limits.velocity),
+                    ));
+                }
+            }
+            joints.push(UrdfJoint {
+                name: j.name.clone(),
+                parent: j.parent.link.clone(),
+                child: j.child.link.clone(),
+                origin,
+                axis,
+                kind,
+                limits,
+            });
+        }
+        Ok(RobotModel { name: robot.name, source, links, joints })
+    }
+
+    /// The robot's name in the URDF.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Every link name, in file order.
+    pub fn links(&self) -> &[String] {
+        &self.links
+    }
+
+    /// The root link: the one link that is no joint's child.
+    pub fn root(&self) -> Option<&str> {
+        self.links
+            .iter()
+            .find(|l| !self.joints.iter().any(|j| &j.child == *l))
+            .map(String::as_str)
+    }
+
+    fn unknown_link(&self, name: &str) -> KinError {
+        let best = self
+            .links
+            .iter()
+            .map(|l| (edit_distance(name, l), l))
+            .min_by_key(|(d, _)| *d);
+        let hint = match best {
+            Some((d, l)) if d <= 3 => format!(" in {}; did you mean `{l}`?", self.source.display()),
+            _ => format!(" in {}; links: {}", self.source.display(), self.links.join(", ")),
+        };
+        KinError::UnknownLink { name: name.to_string(), hint }
+    }
+
+    /// The serial chain from the root link to `tip`.
+    pub fn chain_to(&self, tip: &str) -> Result<Chain, KinError> {
+        let root = self.root().ok_or_else(|| KinError::Invalid {
+            path: self.source.clone(),
+            line: 0,
+            col: 0,
+            message: "the URDF has no root link (its joints form a cycle)".into(),
+        })?;
+        let root = root.to_string();
+        self.chain(&root, tip)
+    }
+
+    /// The serial chain from link `base` to link `tip` (`tip` must descend from `base`).
+    pub fn chain(&self, base: &str, tip: &str) -> Result<Chain, KinError> {
+        for l in [base, tip] {
+            if !self.links.iter().any(|x| x == l) {
+                return Err(self.unknown_link(l));
+            }
+        }
+        // Walk up from the tip to the base, then fold fixed joints on the way down.
+        let mut path = Vec::new();
+        let mut link = tip.to_string();
+        while link != base {
+            let Some(j) = self.joints.iter().find(|j| j.child == link) else {
+                return Err(KinError::UnknownLink {
+                    name: tip.to_string(),
+                    hint: format!(": `{tip}` does not descend from `{base}`"),
+                });
+            };
+            path.push(j);
+            link = j.parent.clone();
+        }
+        path.reverse();
+        let mut joints = Vec::new();
+        let mut pending = Isometry3::identity();
+        for j in path {
+            pending *= j.origin;
+            if let Some(kind) = j.kind {
+                joints.push(ChainJoint {
+                    name: j.name.clone(),
+                    origin: pending,
+                    axis: Unit::new_normalize(j.axis),
+                    kind,
+                    limits: j.limits,
+                });
+                pending = Isometry3::identity();
+            }
+        }
+        Ok(Chain { base: base.to_string(), tip: tip.to_string(), joints, tip_offset: pending })
+    }
+}
+
+/// A serial chain of movable joints from a base link to a tip link.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Chain {
+    base: String,
+    tip: String,
+    joints: Vec<ChainJoint>,
+    tip_offset: Isometry3<f64>,
+}
+
+/// Options of [`Chain::ik`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IkOptions {
+    /// Largest number of iterations.
+    pub max_iterations: usize,
+    /// Position tolerance (m).
+    pub position_tolerance: f64,
+    /// Orientation tolerance (rad).
+    pub rotation_tolerance: f64,
+    /// Damping λ of the damped least squares step.
+    pub damping: f64,
+    /// Largest joint change per iteration (rad), which keeps the linearisation honest far from the goal.
+    pub max_step: f64,
+}
+
+impl Default for IkOptions {
+    fn default() -> Self {
+        IkOptions {
+            max_iterations: 200,
+            position_tolerance: 1e-5,
+            rotation_tolerance: 1e-4,
+            damping: 0.05,
+            max_step: 0.2,
+        }
+    }
+}
+
+/// The result of [`Chain::ik`]: the best joint vector found, whether or not it met the tolerances.
+#[derive(Debug, Clone, PartialEq)]
+pub struct IkSolution {
+    /// Joint values, within the joint limits.
+    pub q: Vec<f64>,
+    /// Whether both tolerances were met.
+    pub converged: bool,
+    /// Iterations used.
+    pub iterations: usize,
+    /// Remaining position error (m).
+    pub position_error: f64,
+    /// Remaining orientation error (rad).
+    pub rotation_error: f64,
+}
+
+/// The 6-vector pose error `target ⊖ current`: translation difference, then the rotation vector
+/// (axis·angle) of `R_target·R_currentᵀ`, both in the base frame.
+pub fn pose_error(current: &Isometry3<f64>, target: &Isometry3<f64>) -> Vector6<f64> {
+    let dp = target.translation.vector - current.translation.vector;
+    let dr = (target.rotation * current.rotation.inverse()).scaled_axis();
+    Vector6::new(dp.x, dp.y, dp.z, dr.x, dr.y, dr.z)
+}
+
+/// One damped-least-squares step: `Jᵀ (J Jᵀ + λ² I)⁻¹ e`, the joint change that best produces the
+/// twist or pose error `e` without blowing up near singularities.
+pub fn dls_step(jacobian: &Matrix6xX<f64>, error: &Vector6<f64>, damping: f64) -> DVector<f64> {
+    let jjt: Matrix6<f64> = jacobian * jacobian.transpose() + Matrix6::identity() * (damping * damping);
+    let y = match jjt.cholesky() {
+        Some(c) => c.solve(error),
+        // J Jᵀ + λ² I is positive definite for λ > 0; with λ = 0 at a singularity fall back to
+        // a pseudo-inverse through the SVD.
+        None => jjt.pseudo_inverse(1e-12).map(|p| p * error).unwrap_or_else(|_| Vector6::zeros()),
+    };
+    jacobian.transpose() * y
+}
+
+impl Chain {
+    /// Number of movable joints.
+    pub fn dof(&self) -> usize {
+        self.joints.len()
+    }
+
+    /// The base link's name.
+    pub fn base(&self) -> &str {
+        &self.base
+    }
+
+    /// The tip link's name.
+    pub fn tip(&self) -> &str {
+        &self.tip
+    }
+
+    /// The movable joints, base to tip.
+    pub fn joints(&self) -> &[ChainJoint] {
+        &self.joints
+    }
+
+    /// The fixed transform from the last movable joint to the tip link.
+    pub fn tip_offset(&self) -> &Isometry3<f64> {
+        &self.tip_offset
+    }
+
+    /// The same chain with an extra fixed transform after the tip (a tool mounted on a flange).
+    pub fn with_tool(mut self, tool: Isometry3<f64>, name: &str) -> Self {
+        self.tip_offset *= tool;
+        self.tip = name.to_string();
+        self
+    }
+
+    /// Joint limits, base to tip.
+    pub fn limits(&self) -> Vec<JointLimits> {
+        self.joints.iter().map(|j| j.limits).collect()
+    }
+
+    fn check(&self, q: &[f64]) -> Result<(), KinError> {
+        if q.len() != self.joints.len() {
+            return Err(KinError::DofMismatch { expected: self.joints.len(), got: q.len() });
+        }
+        if let Some((index, &value)) = q.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(KinError::NotFinite { index, value });
+        }
+        Ok(())
+    }
+
+    /// Pose of the tip link in the base frame.
+    pub fn fk(&self, q: &[f64]) -> Result<Isometry3<f64>, KinError> {
+        self.check(q)?;
+        let mut t = Isometry3::identity();
+        for (j, &qi) in self.joints.iter().zip(q) {
+            t = t * j.origin * j.motion(qi);
+        }
+        Ok(t * self.tip_offset)
+    }
+
+    /// Tip pose and geometric Jacobian (6 × dof, base frame, linear rows first, at the tip origin).
+    pub fn fk_jacobian(&self, q: &[f64]) -> Result<(Isometry3<f64>, Matrix6xX<f64>), KinError> {
+        self.check(q)?;
+        let n = self.joints.len();
+        let mut frames: Vec<(Vector3<f64>, Vector3<f64>, JointKind)> = Vec::with_capacity(n);
+        let mut t = Isometry3::identity();
+        for (j, &qi) in self.joints.iter().zip(q) {
+            t *= j.origin;
+            frames.push((t.translation.vector, t.rotation * j.axis.into_inner(), j.kind));
+            t *= j.motion(qi);
+        }
+        let tip = t * self.tip_offset;
+        let p = tip.translation.vector;
+        let mut jac = Matrix6xX::zeros(n);
+        for (i, (o, z, kind)) in frames.iter().enumerate() {
+            let col: Vector6<f64> = match kind {
+                JointKind::Revolute | JointKind::Continuous => {
+                    let v = z.cross(&(p - o));
+                    Vector6::new(v.x, v.y, v.z, z.x, z.y, z.z)
+                }
+                JointKind::Prismatic => Vector6::new(z.x, z.y, z.z, 0.0, 0.0, 0.0),
+            };
+            jac.set_column(i, &col);
+        }
+        Ok((tip, jac))
+    }
+
+    /// Geometric Jacobian (6 × dof, base frame, linear rows first, at the tip origin).
+    pub fn jacobian(&self, q: &[f64]) -> Result<Matrix6xX<f64>, KinError> {
+        self.fk_jacobian(q).map(|(_, j)| j)
+    }
+
+    /// Inverse kinematics by damped least squares from `q0`, clamping every iterate to the joint limits.
+    ///
+    /// Returns the best iterate even when it did not converge (an unreachable target gives the closest
+    /// pose the limits allow); check [`IkSolution::converged`].
+    pub fn ik(
+        &self,
+        target: &Isometry3<f64>,
+        q0: &[f64],
+        options: &IkOptions,
+    ) -> Result<IkSolution, KinError> {
+        self.check(q0)?;
+        let mut q: Vec<f64> =
+            self.joints.iter().zip(q0).map(|(j, &v)| j.limits.clamp(v)).collect();
+        let mut best = (f64::INFINITY, q.clone(), 0.0, 0.0);
+        for it in 0..=options.max_iterations {
+            let (pose, jac) = self.fk_jacobian(&q)?;
+            let e = pose_error(&pose, target);
+            let pe = e.fixed_rows::<3>(0).norm();
+            let re = e.fixed_rows::<3>(3).norm();
+            let score = pe + 0.1 * re;
+            if score < best.0 {
+                best = (score, q.clone(), pe, re);
+            }
+            if pe <= options.position_tolerance && re <= options.rotation_tolerance {
+                return Ok(IkSolution {
+                    q,
+                    converged: true,
+                    iterations: it,
+                    position_error: pe,
+                    rotation_error: re,
+                });
+            }
+            if it == options.max_iterations {
+                break;
+            }
+            let dq = dls_step(&jac, &e, options.damping);
+            let scale = (options.max_step / dq.amax().max(1e-300)).min(1.0);
+            for ((qi, j), d) in q.iter_mut().zip(&self.joints).zip(dq.iter()) {
+                *qi = j.limits.clamp(*qi + d * scale);
+            }
+        }
+        let (_, q, pe, re) = best;
+        Ok(IkSolution {
+            q,
+            converged: false,
+            iterations: options.max_iterations,
+            position_error: pe,
+            rotation_error: re,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TWO_LINK: &str = r#"<robot name="two">
+  <link name="a"/><link name="b"/><link name="c"/><link name="tip"/>
+  <joint name="j1" type="revolute"><parent link="a"/><child link="b"/>
+    <origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" velocity="1" effort="1"/></joint>
+  <joint name="j2" type="revolute"><parent link="b"/><child link="c"/>
+    <origin xyz="1 0 0" rpy="0 0 0"/><axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" velocity="1" effort="1"/></joint>
+  <joint name="jt" type="fixed"><parent link="c"/><child link="tip"/>
+    <origin xyz="1 0 0" rpy="0 0 0"/></joint>
+</robot>"#;
+
+    #[test]
+    fn planar_two_link_fk_and_jacobian() -> Result<(), KinError> {
+        let model = RobotModel::from_urdf_str(TWO_LINK, "two.urdf")?;
+        let chain = model.chain_to("tip")?;
+        assert_eq!(chain.dof(), 2);
+        let q = [0.3, 0.4];
+        let p = chain.fk(&q)?.translation.vector;
+        assert!((p.x - (0.3f64.cos() + 0.7f64.cos())).abs() < 1e-12);
+        assert!((p.y - (0.3f64.sin() + 0.7f64.sin())).abs() < 1e-12);
+        // Jacobian against finite differences.
+        let jac = chain.jacobian(&q)?;
+        for i in 0..2 {
+            let mut qp = q;
+            qp[i] += 1e-7;
+            let dp = (chain.fk(&qp)?.translation.vector - p) / 1e-7;
+            for r in 0..3 {
+                assert!((jac[(r, i)] - dp[r]).abs() < 1e-6);
+            }
+        }
+        Ok(())
+    }
+
+    #[test]
+    fn bad_urdf_errors_are_located() {
+        let bad = TWO_LINK.replace(r#"<child link="c"/>"#, r#"<child link="d"/>"#);
+        match RobotModel::from_urdf_str(&bad, "two.urdf") {
+            Err(KinError::Invalid { line, message, .. }) => {
+                assert_eq!(line, 6);
+                assert!(message.contains("`d`"));
+            }
+            other => panic!("expected a located error, got {other:?}"),
+        }
+        assert!(matches!(
+            RobotModel::from_urdf_str("<robot", "x.urdf"),
+            Err(KinError::Parse { .. })
+        ));
+    }
+
+    #[test]
+    fn unknown_link_suggests_a_name() -> Result<(), KinError> {
+        let model = RobotModel::from_urdf_str(TWO_LINK, "two.urdf")?;
+        let err = model.chain_to("tipp").err().map(|e| e.to_string()).unwrap_or_default();
+        assert!(err.contains("did you mean `tip`"), "{err}");
+        Ok(())
+    }
+}
