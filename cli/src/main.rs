@@ -2,11 +2,16 @@
 
 mod cmd;
 mod error;
+mod packages;
+mod robot;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
 /// sous: behavior trees of robot manipulation skills, on a simulated or a real Franka Panda.
+///
+/// Exit codes: 0 success, 1 the task ran and failed (the tree failed, a safety stop), 2 bad input
+/// (nothing ran).
 #[derive(Debug, Parser)]
 #[command(name = "sous", version, about)]
 struct Cli {
@@ -16,25 +21,44 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Run a tree on a robot (the simulator by default).
+    Run(cmd::run::Args),
+    /// Check a tree, its includes, plugins and parameters without moving anything.
+    Validate(cmd::validate::Args),
+    /// List the registered node kinds.
+    Nodes(cmd::nodes::Args),
     /// Print librosa-compatible audio features of a WAV file.
     Features(cmd::features::Args),
     /// Forward kinematics of a URDF link.
     Fk(cmd::fk::Args),
     /// Fit and roll out dynamic movement primitives.
     Dmp(cmd::dmp::Args),
+    /// Measure the speed of sous's parts.
+    Bench(cmd::bench::Args),
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            // Help and version go to stdout with 0; bad arguments are bad input (2).
+            let _ = e.print();
+            return if e.use_stderr() { ExitCode::from(2) } else { ExitCode::SUCCESS };
+        }
+    };
     let result = match cli.command {
+        Command::Run(args) => cmd::run::run(args),
+        Command::Validate(args) => cmd::validate::run(args),
+        Command::Nodes(args) => cmd::nodes::run(args),
         Command::Features(args) => cmd::features::run(args),
         Command::Fk(args) => cmd::fk::run(args),
         Command::Dmp(args) => cmd::dmp::run(args),
+        Command::Bench(args) => cmd::bench::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(err) => {
-            eprintln!("error: {err}");
+            eprintln!("{err}");
             err.exit_code()
         }
     }

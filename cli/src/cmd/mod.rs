@@ -1,6 +1,11 @@
 //! One module per subcommand.
 
+pub mod bench;
 pub mod bench_sim;
+pub mod common;
 pub mod dmp;
 pub mod features;
 pub mod fk;
+pub mod nodes;
+pub mod run;
+pub mod validate;

@@ -129,8 +129,12 @@ pub struct ParamSpec {
     pub name: String,
     /// Its type.
     pub ty: ParamType,
-    /// Its default; `None` makes the parameter required.
+    /// Its default; `None` makes the parameter required unless it is `optional`.
     pub default: Option<Literal>,
+    /// Whether the parameter may be left out with no default: the node then receives no value for it
+    /// (deserialize it into an `Option` with `#[serde(default)]`).
+    #[serde(default)]
+    pub optional: bool,
     /// One sentence for people, with the unit.
     pub doc: String,
 }
@@ -138,12 +142,17 @@ pub struct ParamSpec {
 impl ParamSpec {
     /// A required parameter.
     pub fn required(name: &str, ty: ParamType, doc: &str) -> Self {
-        ParamSpec { name: name.into(), ty, default: None, doc: doc.into() }
+        ParamSpec { name: name.into(), ty, default: None, optional: false, doc: doc.into() }
+    }
+
+    /// A parameter that may be left out, with no default: the node receives no value for it.
+    pub fn omittable(name: &str, ty: ParamType, doc: &str) -> Self {
+        ParamSpec { name: name.into(), ty, default: None, optional: true, doc: doc.into() }
     }
 
     /// An optional parameter with a default.
     pub fn optional(name: &str, ty: ParamType, default: Literal, doc: &str) -> Self {
-        ParamSpec { name: name.into(), ty, default: Some(default), doc: doc.into() }
+        ParamSpec { name: name.into(), ty, default: Some(default), optional: true, doc: doc.into() }
     }
 }
 

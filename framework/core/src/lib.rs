@@ -27,6 +27,7 @@
 //! every tree compiles to a `bonsai_bt::Behavior` ([`bonsai::to_behavior`]), and a test ticks both on
 //! the same trees and compares.
 
+pub mod bench;
 pub mod bonsai;
 pub mod build;
 pub mod builtin;

@@ -209,7 +209,11 @@ impl Registry {
             }
             out.push_str("\n| parameter | type | default | meaning |\n|---|---|---|---|\n");
             for p in &e.spec.params {
-                let default = p.default.as_ref().map(|d| format!("`{}`", d.to_ron())).unwrap_or_else(|| "required".into());
+                let default = match (&p.default, p.optional) {
+                    (Some(d), _) => format!("`{}`", d.to_ron()),
+                    (None, true) => "optional".into(),
+                    (None, false) => "required".into(),
+                };
                 out.push_str(&format!("| `{}` | {} | {} | {} |\n", p.name, p.ty.describe(), default, p.doc));
             }
         }

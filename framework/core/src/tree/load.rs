@@ -144,8 +144,12 @@ pub struct MonitorPlan {
 /// What a load may override and check against.
 #[derive(Debug, Clone, Default)]
 pub struct LoadOptions {
-    /// `name=value` overrides of tree parameters (`--set`).
+    /// `name=value` overrides of tree parameters (`--set`); naming a parameter the tree lacks is an
+    /// error.
     pub overrides: Vec<(String, String)>,
+    /// Overrides applied only when the tree has the parameter (`--food` sets the simulator's food
+    /// and, when the tree has one, its `food` parameter).
+    pub optional_overrides: Vec<(String, String)>,
     /// The robot, to check arm names.
     pub backend: Option<BackendInfo>,
 }
@@ -175,7 +179,8 @@ pub fn load_tree(path: &Path, registry: &Registry, options: &LoadOptions) -> Res
             Err(msg) => diags.error(&root_file, value.span, format!("parameter `{}`: {msg}", name.text)),
         }
     }
-    for (name, text) in &options.overrides {
+    let optional = options.optional_overrides.iter().filter(|(n, _)| main.params.iter().any(|(p, _)| &p.text == n));
+    for (name, text) in options.overrides.iter().chain(optional) {
         let Some(slot) = params.iter_mut().find(|(n, _)| n == name) else {
             diags.general(
                 format!("--set {name}=…: the tree has no parameter `{name}`"),

@@ -287,6 +287,7 @@ pub fn check_params(
         }
         match &spec.default {
             Some(d) => values.push((spec.name.clone(), d.clone())),
+            None if spec.optional => {}
             None => diags.error(
                 file,
                 node_span,
@@ -299,29 +300,16 @@ pub fn check_params(
     }
     // Keep the schema's order so the RON text is stable.
     values.sort_by_key(|(n, _)| specs.iter().position(|s| &s.name == n));
-    let text = config_ron(&values, specs);
+    let text = config_ron(&values);
     Some((text, values))
 }
 
-/// The RON text of a node configuration. Choices are written as identifiers so that a node may
-/// deserialize them into an enum.
-pub fn config_ron(values: &[(String, Literal)], specs: &[ParamSpec]) -> String {
-    let parts: Vec<String> = values
-        .iter()
-        .map(|(n, v)| {
-            let is_choice = specs.iter().any(|s| &s.name == n && matches!(s.ty, ParamType::Choice(_)));
-            match v {
-                Literal::Text(t) if is_choice && is_identifier(t) => format!("{n}: {t}"),
-                _ => format!("{n}: {}", v.to_ron()),
-            }
-        })
-        .collect();
-    format!("({})", parts.join(", "))
-}
-
-fn is_identifier(s: &str) -> bool {
-    let mut chars = s.chars();
-    chars.next().is_some_and(|c| c.is_alphabetic() || c == '_') && chars.all(|c| c.is_alphanumeric() || c == '_')
+/// The RON text of a node configuration: every name and text value (choices, arms, keys, paths) as a
+/// RON string, numbers as numbers, vectors as tuples. It enables RON's `implicit_some`, so that an
+/// omittable parameter maps to an `Option` field without `Some(…)` around its value.
+pub fn config_ron(values: &[(String, Literal)]) -> String {
+    let parts: Vec<String> = values.iter().map(|(n, v)| format!("{n}: {}", v.to_ron())).collect();
+    format!("#![enable(implicit_some)]\n({})", parts.join(", "))
 }
 
 #[cfg(test)]

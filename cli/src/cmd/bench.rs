@@ -1,0 +1,51 @@
+//! `sous bench`: measured speed of sous's parts, printed as tables.
+
+use crate::error::{CliError, CliResult};
+use sous_framework::bench::{Shape, measure};
+
+/// Arguments of `sous bench`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    #[command(subcommand)]
+    what: What,
+}
+
+#[derive(Debug, clap::Subcommand)]
+enum What {
+    /// Tick overhead of the tree engine (ns per node per tick).
+    Tree(TreeArgs),
+    /// Real-time factor of the simulator over a full cutting episode.
+    Sim(crate::cmd::bench_sim::Args),
+}
+
+#[derive(Debug, clap::Args)]
+struct TreeArgs {
+    /// Leaves per tree.
+    #[arg(long, default_value_t = 100)]
+    nodes: usize,
+    /// Ticks per repeat.
+    #[arg(long, default_value_t = 100_000)]
+    ticks: usize,
+    /// Repeats; the median is printed.
+    #[arg(long, default_value_t = 5)]
+    repeats: usize,
+}
+
+/// Runs the command.
+pub fn run(args: Args) -> CliResult {
+    match args.what {
+        What::Tree(t) => {
+            println!("{:<34} {:>12}", format!("shape (N = {})", t.nodes), "ns per node");
+            for (name, shape) in [
+                ("A: sequence, completes each tick", Shape::Sequence),
+                ("B: reactive, one Running leaf", Shape::Reactive),
+            ] {
+                let ns = measure(shape, t.nodes, t.ticks, t.repeats).map_err(CliError::Failed)?;
+                println!("{name:<34} {ns:>12.2}");
+            }
+            println!("median of {} repeats of {} ticks, wall time on one thread", t.repeats, t.ticks);
+            Ok(())
+        }
+        What::Sim(s) => crate::cmd::bench_sim::run(s),
+    }
+}

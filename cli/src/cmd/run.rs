@@ -1,0 +1,128 @@
+//! `sous run`: runs a tree on a robot, printing progress, and ends with a summary table.
+
+use crate::cmd::common::{TreeArgs, load_and_build};
+use crate::error::{CliError, CliResult};
+use sous_framework::engine::TransitionKind;
+use sous_framework::executor::{Executor, Progress, RunOptions, RunStatus};
+use sous_framework::recorder::Recorder;
+use sous_framework::summary::summarize;
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Arguments of `sous run`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    #[command(flatten)]
+    tree: TreeArgs,
+    /// Record the run (observations, commands, tree status, blackboard, events) to an MCAP file.
+    #[arg(long, value_name = "FILE.mcap")]
+    record: Option<PathBuf>,
+    /// Write the run summary as JSON.
+    #[arg(long, value_name = "FILE.json")]
+    summary: Option<PathBuf>,
+    /// Stop the run after this many seconds of robot time.
+    #[arg(long, default_value_t = 300.0)]
+    max_time: f64,
+    /// Print only the summary.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+/// Runs the command.
+pub fn run(args: Args) -> CliResult {
+    let loaded = load_and_build(&args.tree)?;
+    let tree_name = loaded.tree.file.display().to_string();
+    let info = loaded.robot.backend.info().clone();
+    let paths: Vec<String> = loaded.tree.leaves.iter().map(|l| l.path.clone()).collect();
+    let options = RunOptions { max_time: args.max_time, safety: loaded.robot.safety.clone() };
+    let food_key = loaded.built.blackboard.key("food");
+    let mut executor = Executor::new(loaded.robot.backend, loaded.built, paths.clone(), options)
+        .map_err(CliError::BadInput)?;
+    if let Some(path) = &args.record {
+        let rec = Recorder::create(path, paths).map_err(|e| CliError::BadInput(e.to_string()))?;
+        executor = executor.with_recorder(rec);
+    }
+    let quiet = args.quiet;
+    let executor = executor.with_observer(move |p| {
+        if !quiet {
+            print_progress(p);
+        }
+    });
+    if !quiet {
+        println!("running {tree_name} on {} ({} arms)", info.name, info.arms.len());
+    }
+    let wall = Instant::now();
+    let mut executor = executor;
+    while executor.step().is_none() {}
+    let food_predicted = food_key.and_then(|k| executor.blackboard().text(k).map(str::to_string));
+    let (report, _backend) = executor.into_report();
+    let summary = summarize(&tree_name, &info, &report, wall.elapsed().as_secs_f64(), food_predicted);
+    print_table(&summary);
+    if let Some(path) = &args.summary {
+        let text = serde_json::to_string_pretty(&summary).map_err(|e| CliError::Failed(e.to_string()))?;
+        std::fs::write(path, text).map_err(|e| CliError::Failed(format!("{}: {e}", path.display())))?;
+    }
+    if let Some(e) = &report.recording_error {
+        eprintln!("warning: the recording is incomplete: {e}");
+    }
+    match report.status {
+        RunStatus::Success => Ok(()),
+        RunStatus::Failure => Err(CliError::Failed(failure_reason(&summary, "the tree failed"))),
+        RunStatus::SafetyStop => Err(CliError::Failed(failure_reason(&summary, "safety stop"))),
+        RunStatus::TimeLimit => Err(CliError::Failed(format!("the run reached its time limit of {} s", args.max_time))),
+    }
+}
+
+fn failure_reason(s: &sous_framework::summary::RunSummary, default: &str) -> String {
+    if let Some(stop) = s.safety_stops.first() {
+        return format!("safety stop at {:.3} s: {}", stop.t, stop.reason);
+    }
+    match s.errors.last() {
+        Some((path, err)) => format!("{default}; last error in {path}: {err}"),
+        None => default.to_string(),
+    }
+}
+
+fn print_progress(p: &Progress<'_>) {
+    match p {
+        Progress::Leaf { transition, path, error } => {
+            let t = transition.t;
+            match transition.kind {
+                TransitionKind::Started => println!("[{t:8.3} s] ▶ {path}"),
+                TransitionKind::Succeeded => println!("[{t:8.3} s] ✔ {path}"),
+                TransitionKind::Failed => println!("[{t:8.3} s] ✘ {path}"),
+                TransitionKind::Halted => println!("[{t:8.3} s] ■ {path} (halted)"),
+                TransitionKind::Error => println!("[{t:8.3} s] ✘ {path}: {}", error.unwrap_or("error")),
+            }
+        }
+        Progress::Event { t, kind, source } => println!("[{t:8.3} s] ● event {kind} from {source}"),
+        Progress::Safety(stop) => println!("[{:8.3} s] ⚠ safety stop: {}", stop.t, stop.reason),
+    }
+}
+
+fn print_table(s: &sous_framework::summary::RunSummary) {
+    println!();
+    println!("{:<22} {}", "status", format!("{:?}", s.status).to_lowercase());
+    println!("{:<22} {:.3} s robot time, {:.3} s wall time", "duration", s.sim_time_s, s.wall_time_s);
+    println!("{:<22} {}", "cycles", s.cycles);
+    for (arm, f) in &s.peak_force_n {
+        println!("{:<22} {f:.1} N", format!("peak force ({arm})"));
+    }
+    println!("{:<22} {}", "events", s.events.len());
+    println!("{:<22} {}", "halts", s.halts);
+    if let Some(f) = &s.food_true {
+        println!("{:<22} {f}", "food");
+    }
+    if let Some(f) = &s.food_predicted {
+        println!("{:<22} {f}", "food recognised");
+    }
+    if !s.slices.is_empty() {
+        println!("\n{:>5}  {:>9}  {:>14}", "slice", "time (s)", "thickness (mm)");
+        for (i, sl) in s.slices.iter().enumerate() {
+            println!("{:>5}  {:>9.3}  {:>14.2}", i + 1, sl.t, sl.thickness_m * 1e3);
+        }
+    }
+    for stop in &s.safety_stops {
+        println!("{:<22} at {:.3} s: {}", "safety stop", stop.t, stop.reason);
+    }
+}
