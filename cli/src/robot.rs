@@ -29,10 +29,21 @@ pub struct RobotRequest {
 
 /// The top-level struct name of a RON setup file (`SimSetup`, `FrankaSetup`).
 fn setup_kind(path: &Path) -> Result<String, CliError> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| CliError::BadInput(format!("{}: cannot read the setup file: {e}", path.display())))?;
-    let node = sous_framework::ron_ast::parse(&text)
-        .map_err(|e| CliError::BadInput(format!("{}:{}:{}: {}", path.display(), e.pos.line, e.pos.col, e.message)))?;
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        CliError::BadInput(format!(
+            "{}: cannot read the setup file: {e}",
+            path.display()
+        ))
+    })?;
+    let node = sous_framework::ron_ast::parse(&text).map_err(|e| {
+        CliError::BadInput(format!(
+            "{}:{}:{}: {}",
+            path.display(),
+            e.pos.line,
+            e.pos.col,
+            e.message
+        ))
+    })?;
     match node.value {
         sous_framework::ron_ast::Ron::Tuple { name: Some(n), .. } => Ok(n.text),
         _ => Err(CliError::BadInput(format!(
@@ -47,12 +58,21 @@ pub fn open(request: &RobotRequest) -> Result<Robot, CliError> {
     let path = &request.setup;
     match setup_kind(path)?.as_str() {
         "SimSetup" => {
-            let options = SimOptions { seed: request.seed, food: request.food.clone(), ..Default::default() };
+            let options = SimOptions {
+                seed: request.seed,
+                food: request.food.clone(),
+                ..Default::default()
+            };
             let sim = SimBackend::from_setup_file_with(path, &options)
                 .map_err(|e| CliError::BadInput(e.to_string()))?;
             let safety = SafetyLimits::default(); // SAFETY-FROM-SETUP
-            safety.validate().map_err(|e| CliError::BadInput(format!("{}: {e}", path.display())))?;
-            Ok(Robot { backend: Box::new(sim), safety })
+            safety
+                .validate()
+                .map_err(|e| CliError::BadInput(format!("{}: {e}", path.display())))?;
+            Ok(Robot {
+                backend: Box::new(sim),
+                safety,
+            })
         }
         "FrankaSetup" => Err(CliError::BadInput(format!(
             "{}: the real Franka backend is not part of this build of sous; run on the simulator (robots/sim.ron)",

@@ -8,11 +8,16 @@ use sous_framework::executor::RunStatus;
 #[test]
 fn start_is_called_on_the_first_tick_only() {
     let s = step_tree(
-        &tree_with_root(r#"Sequence([Skill("probe", (name: "a", ticks: 3)), Skill("probe", (name: "b"))])"#),
+        &tree_with_root(
+            r#"Sequence([Skill("probe", (name: "a", ticks: 3)), Skill("probe", (name: "b"))])"#,
+        ),
         &[],
         10,
     );
-    assert_eq!(s.log, ["start:a", "tick:a", "tick:a", "tick:a", "start:b", "tick:b"]);
+    assert_eq!(
+        s.log,
+        ["start:a", "tick:a", "tick:a", "tick:a", "start:b", "tick:b"]
+    );
     assert_eq!(s.status, RunStatus::Success);
     // a runs cycles 1-3, and b starts and finishes in cycle 3 too.
     assert_eq!(s.ends.len(), 3);
@@ -32,7 +37,11 @@ fn a_race_won_by_its_condition_halts_the_running_skill_once_in_the_same_cycle() 
     // and was ticked in every cycle before it.
     let last = s.transitions.len() - 1;
     assert_eq!(last, 5);
-    assert!(s.transitions[last].contains(&(0, TransitionKind::Halted)), "{:?}", s.transitions[last]);
+    assert!(
+        s.transitions[last].contains(&(0, TransitionKind::Halted)),
+        "{:?}",
+        s.transitions[last]
+    );
     assert_eq!(count(&s.log, "tick:a"), 5);
     // Halted, the knife holds still exactly where it was measured in that cycle.
     let (cmd, pose) = s.knife[last];
@@ -53,7 +62,11 @@ fn a_parallel_race_halts_the_loser_in_the_winners_cycle() {
     assert_eq!(s.ends.len(), 4);
     assert_eq!(count(&s.log, "halt:slow"), 1);
     assert_eq!(count(&s.log, "halt:fast"), 0);
-    assert!(s.transitions[3].iter().any(|(l, k)| *l == 0 && *k == TransitionKind::Halted));
+    assert!(
+        s.transitions[3]
+            .iter()
+            .any(|(l, k)| *l == 0 && *k == TransitionKind::Halted)
+    );
 }
 
 #[test]
@@ -82,12 +95,20 @@ fn parallel_all_fails_at_the_first_failure_and_any_succeeds_at_the_first_success
 
 #[test]
 fn retry_restarts_a_failed_child_up_to_its_attempts() {
-    let ok = step_tree(&tree_with_root(r#"Retry(3, Skill("probe", (name: "a", fail_first: 2)))"#), &[], 10);
+    let ok = step_tree(
+        &tree_with_root(r#"Retry(3, Skill("probe", (name: "a", fail_first: 2)))"#),
+        &[],
+        10,
+    );
     assert_eq!(ok.status, RunStatus::Success);
     assert_eq!(count(&ok.log, "start:a"), 3);
     // Instant attempts follow each other within one cycle.
     assert_eq!(ok.ends.len(), 1);
-    let ko = step_tree(&tree_with_root(r#"Retry(2, Skill("probe", (name: "a", fail_first: 2, ticks: 2)))"#), &[], 10);
+    let ko = step_tree(
+        &tree_with_root(r#"Retry(2, Skill("probe", (name: "a", fail_first: 2, ticks: 2)))"#),
+        &[],
+        10,
+    );
     assert_eq!(ko.status, RunStatus::Failure);
     assert_eq!(count(&ko.log, "start:a"), 2);
     // The second attempt starts in the cycle the first failed.
@@ -96,27 +117,43 @@ fn retry_restarts_a_failed_child_up_to_its_attempts() {
 
 #[test]
 fn repeat_runs_its_body_the_given_number_of_times_and_stops_at_a_failure() {
-    let s = step_tree(&tree_with_root(r#"Repeat(3, Skill("probe", (name: "a", ticks: 2)))"#), &[], 20);
+    let s = step_tree(
+        &tree_with_root(r#"Repeat(3, Skill("probe", (name: "a", ticks: 2)))"#),
+        &[],
+        20,
+    );
     assert_eq!(s.status, RunStatus::Success);
     assert_eq!(count(&s.log, "start:a"), 3);
     assert_eq!(count(&s.log, "tick:a"), 6);
     // The next repetition starts in the cycle the previous one ended: 2 + 1 + 1 cycles.
     assert_eq!(s.ends.len(), 4);
-    let f = step_tree(&tree_with_root(r#"Repeat(5, Skill("probe", (name: "a", fail_first: 2)))"#), &[], 20);
+    let f = step_tree(
+        &tree_with_root(r#"Repeat(5, Skill("probe", (name: "a", fail_first: 2)))"#),
+        &[],
+        20,
+    );
     assert_eq!(f.status, RunStatus::Failure);
     assert_eq!(count(&f.log, "start:a"), 1);
 }
 
 #[test]
 fn repeat_without_a_count_does_one_pass_per_cycle() {
-    let s = step_tree(&tree_with_root(r#"Repeat(Skill("probe", (name: "a")))"#), &[], 7);
+    let s = step_tree(
+        &tree_with_root(r#"Repeat(Skill("probe", (name: "a")))"#),
+        &[],
+        7,
+    );
     assert_eq!(s.status, RunStatus::TimeLimit);
     assert_eq!(count(&s.log, "start:a"), 7);
 }
 
 #[test]
 fn timeout_halts_its_child_and_fails_when_time_is_up() {
-    let s = step_tree(&tree_with_root(r#"Timeout(0.005, Sequence([Skill("probe", (name: "a", ticks: 100))]))"#), &[], 50);
+    let s = step_tree(
+        &tree_with_root(r#"Timeout(0.005, Sequence([Skill("probe", (name: "a", ticks: 100))]))"#),
+        &[],
+        50,
+    );
     assert_eq!(s.status, RunStatus::Failure);
     // Ticked at t = 0..4 ms; at 5 ms the time is up and the skill is halted without a sixth tick.
     assert_eq!(count(&s.log, "tick:a"), 5);
@@ -126,7 +163,11 @@ fn timeout_halts_its_child_and_fails_when_time_is_up() {
 
 #[test]
 fn wait_takes_its_time_in_cycles() {
-    let s = step_tree(&tree_with_root(r#"Sequence([Wait(0.003), Skill("probe", (name: "a"))])"#), &[], 10);
+    let s = step_tree(
+        &tree_with_root(r#"Sequence([Wait(0.003), Skill("probe", (name: "a"))])"#),
+        &[],
+        10,
+    );
     assert_eq!(s.status, RunStatus::Success);
     assert_eq!(s.ends.len(), 4);
 }
@@ -155,7 +196,12 @@ fn a_fallback_tries_the_next_child_after_a_failure() {
         10,
     );
     assert_eq!(s.status, RunStatus::Success);
-    assert_eq!(s.log, ["start:a", "tick:a", "tick:a", "start:b", "tick:b", "start:c", "tick:c"]);
+    assert_eq!(
+        s.log,
+        [
+            "start:a", "tick:a", "tick:a", "start:b", "tick:b", "start:c", "tick:c"
+        ]
+    );
 }
 
 #[test]
@@ -207,8 +253,15 @@ fn subtrees_come_from_included_files() {
     let tree = sous_framework::load_tree(&main, &registry, &Default::default()).unwrap();
     assert_eq!(tree.leaves.len(), 1);
     let backend = sous_framework::scripted::ScriptedBackend::bimanual();
-    let built = sous_framework::build::build_tree(&tree, &registry, sous_api::Backend::info(&backend), &dir).unwrap();
-    let ex = sous_framework::executor::Executor::new(backend, built, vec![], Default::default()).unwrap();
+    let built = sous_framework::build::build_tree(
+        &tree,
+        &registry,
+        sous_api::Backend::info(&backend),
+        &dir,
+    )
+    .unwrap();
+    let ex = sous_framework::executor::Executor::new(backend, built, vec![], Default::default())
+        .unwrap();
     let (report, _) = ex.run();
     assert_eq!(report.status, RunStatus::Success);
     assert_eq!(*log.lock().unwrap(), ["start:main", "tick:main"]);
@@ -225,5 +278,8 @@ fn a_monitor_failure_stops_motion_and_halts_the_running_skill() {
     assert_eq!(s.status, RunStatus::SafetyStop);
     assert_eq!(count(&s.log, "halt:a"), 1);
     let (cmd, pose) = *s.knife.last().unwrap();
-    assert_eq!(cmd.target, pose, "the knife must hold still after a monitor failure");
+    assert_eq!(
+        cmd.target, pose,
+        "the knife must hold still after a monitor failure"
+    );
 }

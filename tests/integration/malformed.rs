@@ -7,7 +7,9 @@ use sous_framework::{LoadOptions, load_tree};
 
 /// Where `needle` first occurs in `text`, as (line, column), 1-based.
 fn position_of(text: &str, needle: &str) -> (u32, u32) {
-    let offset = text.find(needle).unwrap_or_else(|| panic!("`{needle}` not in the case"));
+    let offset = text
+        .find(needle)
+        .unwrap_or_else(|| panic!("`{needle}` not in the case"));
     let before = &text[..offset];
     let line = before.matches('\n').count() as u32 + 1;
     let col = before.rsplit('\n').next().unwrap_or("").chars().count() as u32 + 1;
@@ -192,13 +194,20 @@ const CASES: &[Case] = &[
 fn every_malformed_tree_is_refused_with_a_located_message() {
     let (reg, _) = registry();
     let backend = ScriptedBackend::bimanual();
-    let options = LoadOptions { overrides: vec![], backend: Some(sous_api::Backend::info(&backend).clone()) };
+    let options = LoadOptions {
+        backend: Some(sous_api::Backend::info(&backend).clone()),
+        ..Default::default()
+    };
     assert!(CASES.len() >= 15);
     for case in CASES {
         let dir = scratch();
         let path = write(&dir, "bad.ron", case.text);
         let mut opts = options.clone();
-        opts.overrides = case.overrides.iter().map(|(a, b)| (a.to_string(), b.to_string())).collect();
+        opts.overrides = case
+            .overrides
+            .iter()
+            .map(|(a, b)| (a.to_string(), b.to_string()))
+            .collect();
         let diags = match load_tree(&path, &reg, &opts) {
             Ok(_) => panic!("case `{}` was accepted", case.name),
             Err(d) => d,
@@ -207,7 +216,9 @@ fn every_malformed_tree_is_refused_with_a_located_message() {
         let expected_prefix = format!("{}:{line}:{col}: ", path.display());
         let shown: Vec<String> = diags.sorted().iter().map(|d| d.to_string()).collect();
         assert!(
-            shown.iter().any(|s| s.starts_with(&expected_prefix) && s.contains(case.says)),
+            shown
+                .iter()
+                .any(|s| s.starts_with(&expected_prefix) && s.contains(case.says)),
             "case `{}`: expected `{expected_prefix}…{}…`, got:\n{}",
             case.name,
             case.says,
@@ -223,9 +234,16 @@ fn all_errors_of_a_tree_are_reported_at_once() {
     let path = write(&scratch(), "many.ron", text);
     let diags = load_tree(&path, &reg, &LoadOptions::default()).unwrap_err();
     let shown = diags.to_string();
-    for (needle, says) in [("tiks", "no parameter `tiks`"), ("Waitt", "unknown node `Waitt`"), ("\"prbe\"", "unknown skill `prbe`")] {
+    for (needle, says) in [
+        ("tiks", "no parameter `tiks`"),
+        ("Waitt", "unknown node `Waitt`"),
+        ("\"prbe\"", "unknown skill `prbe`"),
+    ] {
         let (line, col) = position_of(text, needle);
-        assert!(shown.contains(&format!(":{line}:{col}: ")) && shown.contains(says), "{needle}: {shown}");
+        assert!(
+            shown.contains(&format!(":{line}:{col}: ")) && shown.contains(says),
+            "{needle}: {shown}"
+        );
     }
     assert!(diags.len() >= 3);
 }
@@ -233,23 +251,53 @@ fn all_errors_of_a_tree_are_reported_at_once() {
 #[test]
 fn an_override_of_an_unknown_parameter_is_refused_with_a_suggestion() {
     let (reg, _) = registry();
-    let path = write(&scratch(), "t.ron", "Tree(requires: [\"test\"], params: { \"slices\": 3 }, root: Wait(1.0))");
-    let opts = LoadOptions { overrides: vec![("slice".into(), "4".into())], backend: None };
+    let path = write(
+        &scratch(),
+        "t.ron",
+        "Tree(requires: [\"test\"], params: { \"slices\": 3 }, root: Wait(1.0))",
+    );
+    let opts = LoadOptions {
+        overrides: vec![("slice".into(), "4".into())],
+        ..Default::default()
+    };
     let shown = load_tree(&path, &reg, &opts).unwrap_err().to_string();
-    assert!(shown.contains("the tree has no parameter `slice`; did you mean `slices`?"), "{shown}");
-    let opts = LoadOptions { overrides: vec![("slices".into(), "many".into())], backend: None };
+    assert!(
+        shown.contains("the tree has no parameter `slice`; did you mean `slices`?"),
+        "{shown}"
+    );
+    let opts = LoadOptions {
+        overrides: vec![("slices".into(), "many".into())],
+        ..Default::default()
+    };
     let shown = load_tree(&path, &reg, &opts).unwrap_err().to_string();
-    assert!(shown.contains("--set slices=many: expected an integer"), "{shown}");
+    assert!(
+        shown.contains("--set slices=many: expected an integer"),
+        "{shown}"
+    );
 }
 
 #[test]
 fn a_type_conflict_on_the_blackboard_is_a_build_error() {
     let (reg, _) = registry();
     let dir = scratch();
-    let path = write(&dir, "t.ron", "Tree(requires: [\"test\"], root: Sequence([Set(\"food\", \"tofu\"), Condition(key: \"food\", gt: 1.0)]))");
+    let path = write(
+        &dir,
+        "t.ron",
+        "Tree(requires: [\"test\"], root: Sequence([Set(\"food\", \"tofu\"), Condition(key: \"food\", gt: 1.0)]))",
+    );
     let tree = load_tree(&path, &reg, &LoadOptions::default()).unwrap();
     let backend = ScriptedBackend::bimanual();
-    let err = sous_framework::build::build_tree(&tree, &reg, sous_api::Backend::info(&backend), &dir).unwrap_err();
-    let (line, col) = position_of("Tree(requires: [\"test\"], root: Sequence([Set(\"food\", \"tofu\"), Condition(key: \"food\", gt: 1.0)]))", "Condition(");
-    assert!(err.to_string().contains(&format!(":{line}:{col}: blackboard key `food` was declared as text and is now used as number")), "{err}");
+    let err =
+        sous_framework::build::build_tree(&tree, &reg, sous_api::Backend::info(&backend), &dir)
+            .unwrap_err();
+    let (line, col) = position_of(
+        "Tree(requires: [\"test\"], root: Sequence([Set(\"food\", \"tofu\"), Condition(key: \"food\", gt: 1.0)]))",
+        "Condition(",
+    );
+    assert!(
+        err.to_string().contains(&format!(
+            ":{line}:{col}: blackboard key `food` was declared as text and is now used as number"
+        )),
+        "{err}"
+    );
 }

@@ -13,7 +13,12 @@ use std::path::PathBuf;
 pub fn plugin_path(crate_name: &str) -> PathBuf {
     let exe = std::env::current_exe().unwrap();
     let deps = exe.parent().unwrap();
-    let file = format!("{}{}{}", std::env::consts::DLL_PREFIX, crate_name.replace('-', "_"), std::env::consts::DLL_SUFFIX);
+    let file = format!(
+        "{}{}{}",
+        std::env::consts::DLL_PREFIX,
+        crate_name.replace('-', "_"),
+        std::env::consts::DLL_SUFFIX
+    );
     let path = deps.join(&file);
     assert!(path.exists(), "{} was not built", path.display());
     path
@@ -27,7 +32,13 @@ fn the_example_plugin_registers_its_nodes_with_their_origin_and_schema() {
     assert_eq!(loaded.name, "sous.example");
     assert_eq!(loaded.nodes, ["example.wiggle", "example.force_peak"]);
     let wiggle = reg.lookup("wiggle").unwrap();
-    assert_eq!(wiggle.origin, Origin::Plugin { package: "sous.example".into(), path: path.clone() });
+    assert_eq!(
+        wiggle.origin,
+        Origin::Plugin {
+            package: "sous.example".into(),
+            path: path.clone()
+        }
+    );
     assert_eq!(wiggle.spec.kind, sous_api::NodeKind::Skill);
     let names: Vec<&str> = wiggle.spec.params.iter().map(|p| p.name.as_str()).collect();
     assert_eq!(names, ["arm", "amplitude", "period", "cycles"]);
@@ -55,9 +66,23 @@ fn a_tree_runs_a_plugin_skill_and_a_plugin_monitor() {
         )"#,
     );
     let mut backend = ScriptedBackend::bimanual();
-    backend.walls.push(Wall { arm: 0, axis: 2, position: 0.25, sign: -1.0, stiffness: 5000.0 });
+    backend.walls.push(Wall {
+        arm: 0,
+        axis: 2,
+        position: 0.25,
+        sign: -1.0,
+        stiffness: 5000.0,
+    });
     let info = sous_api::Backend::info(&backend).clone();
-    let tree = load_tree(&path, &reg, &LoadOptions { overrides: vec![], backend: Some(info.clone()) }).unwrap();
+    let tree = load_tree(
+        &path,
+        &reg,
+        &LoadOptions {
+            backend: Some(info.clone()),
+            ..Default::default()
+        },
+    )
+    .unwrap();
     let built = build_tree(&tree, &reg, &info, &dir).unwrap();
     let mut ys = Vec::new();
     let mut ex = Executor::new(backend, built, vec![], Default::default()).unwrap();
@@ -68,11 +93,26 @@ fn a_tree_runs_a_plugin_skill_and_a_plugin_monitor() {
         ys.push(ex.observation().arms[0].pose.translation.vector.y);
     };
     assert_eq!(status, RunStatus::Success);
-    let (lo, hi) = ys.iter().fold((f64::MAX, f64::MIN), |(a, b), y| (a.min(*y), b.max(*y)));
-    assert!(hi - lo > 0.015, "the plugin skill moved the knife {:.4} m side to side", hi - lo);
+    let (lo, hi) = ys
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(a, b), y| (a.min(*y), b.max(*y)));
+    assert!(
+        hi - lo > 0.015,
+        "the plugin skill moved the knife {:.4} m side to side",
+        hi - lo
+    );
     let (report, backend) = ex.into_report();
-    assert_eq!(report.events.iter().filter(|e| e.kind == "touch").count(), 1, "{:?}", report.events);
-    assert!(backend.position(0).z < 0.2505, "the knife reached the wall: {}", backend.position(0).z);
+    assert_eq!(
+        report.events.iter().filter(|e| e.kind == "touch").count(),
+        1,
+        "{:?}",
+        report.events
+    );
+    assert!(
+        backend.position(0).z < 0.2505,
+        "the knife reached the wall: {}",
+        backend.position(0).z
+    );
 }
 
 #[test]
@@ -92,7 +132,11 @@ fn foreign_library() -> PathBuf {
     maps.lines()
         .filter_map(|l| l.split_whitespace().nth(5))
         .map(PathBuf::from)
-        .find(|p| p.file_name().is_some_and(|n| n.to_string_lossy().starts_with("libc.so")) && p.exists())
+        .find(|p| {
+            p.file_name()
+                .is_some_and(|n| n.to_string_lossy().starts_with("libc.so"))
+                && p.exists()
+        })
         .expect("the C library is mapped")
 }
 
@@ -101,7 +145,11 @@ fn a_library_without_the_entry_symbol_is_refused() {
     let (mut reg, _) = registry();
     let err = load_plugin(&foreign_library(), &mut reg).unwrap_err();
     assert!(matches!(err, PluginError::MissingEntry { .. }), "{err}");
-    assert!(err.to_string().contains("does not export `sous_plugin_entry`"), "{err}");
+    assert!(
+        err.to_string()
+            .contains("does not export `sous_plugin_entry`"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -109,8 +157,15 @@ fn a_plugin_built_for_another_abi_is_refused_before_any_other_call() {
     let (mut reg, _) = registry();
     let err = load_plugin(&plugin_path("sous-plugin-old-abi"), &mut reg).unwrap_err();
     assert!(matches!(err, PluginError::AbiMismatch { .. }), "{err}");
-    assert!(err.to_string().contains("built for sous plugin ABI 0.7"), "{err}");
-    assert_eq!(reg.packages().len(), 2, "nothing of the refused plugin was registered");
+    assert!(
+        err.to_string().contains("built for sous plugin ABI 0.7"),
+        "{err}"
+    );
+    assert_eq!(
+        reg.packages().len(),
+        2,
+        "nothing of the refused plugin was registered"
+    );
 }
 
 #[test]
@@ -128,7 +183,15 @@ fn a_panicking_plugin_fails_its_node_holds_its_arm_and_the_tree_goes_on() {
     );
     let backend = ScriptedBackend::bimanual();
     let info = sous_api::Backend::info(&backend).clone();
-    let tree = load_tree(&path, &reg, &LoadOptions { overrides: vec![], backend: Some(info.clone()) }).unwrap();
+    let tree = load_tree(
+        &path,
+        &reg,
+        &LoadOptions {
+            backend: Some(info.clone()),
+            ..Default::default()
+        },
+    )
+    .unwrap();
     let paths = tree.leaves.iter().map(|l| l.path.clone()).collect();
     let built = build_tree(&tree, &reg, &info, &dir).unwrap();
     let mut ex = Executor::new(backend, built, paths, Default::default()).unwrap();
@@ -141,10 +204,19 @@ fn a_panicking_plugin_fails_its_node_holds_its_arm_and_the_tree_goes_on() {
     };
     assert_eq!(cycles, 4, "the panic happens on the fourth tick");
     let (cmd, pose) = (ex.commands()[0], ex.observation().arms[0].pose);
-    assert_eq!(cmd.target, pose, "the knife holds still where it was measured");
+    assert_eq!(
+        cmd.target, pose,
+        "the knife holds still where it was measured"
+    );
     assert_eq!(status, RunStatus::Success);
     let (report, _) = ex.into_report();
     assert_eq!(report.errors.len(), 1);
-    assert!(report.errors[0].1.contains("panicked: deliberate panic on tick 4"), "{:?}", report.errors);
+    assert!(
+        report.errors[0]
+            .1
+            .contains("panicked: deliberate panic on tick 4"),
+        "{:?}",
+        report.errors
+    );
     assert_eq!(*log.lock().unwrap(), ["start:after", "tick:after"]);
 }

@@ -4,8 +4,9 @@
 use serde::Deserialize;
 use sous_api::nalgebra::Vector3;
 use sous_api::{
-    ArmCommand, BuildContext, BuildError, EventKind, Factory, Literal, Monitor, MonitorContext, NodeError, NodeKind,
-    NodeSpec, Package, ParamSpec, ParamType, RegisterError, Registrar, Skill, Status, TickContext,
+    ArmCommand, BuildContext, BuildError, EventKind, Factory, Literal, Monitor, MonitorContext,
+    NodeError, NodeKind, NodeSpec, Package, ParamSpec, ParamType, RegisterError, Registrar, Skill,
+    Status, TickContext,
 };
 use sous_framework::build::build_tree;
 use sous_framework::engine::TransitionKind;
@@ -38,7 +39,10 @@ struct Probe {
 
 impl Probe {
     fn log(&self, what: &str) {
-        self.log.lock().unwrap().push(format!("{what}:{}", self.c.name));
+        self.log
+            .lock()
+            .unwrap()
+            .push(format!("{what}:{}", self.c.name));
     }
 }
 
@@ -57,7 +61,8 @@ impl Skill for Probe {
             let pose = ctx.obs.arms[0].pose;
             let mut target = pose;
             target.translation.vector += Vector3::new(0.0, 0.0, -0.001);
-            ctx.commands.set(0, ArmCommand::hold(pose).with_target(target))?;
+            ctx.commands
+                .set(0, ArmCommand::hold(pose).with_target(target))?;
         }
         if self.count < self.c.ticks {
             return Ok(Status::Running);
@@ -114,7 +119,11 @@ impl Monitor for FailAt {
     }
 
     fn update(&mut self, ctx: &mut MonitorContext<'_>) -> Result<(), NodeError> {
-        if ctx.t + 1e-9 >= self.at { Err(NodeError::new("the test monitor gave up")) } else { Ok(()) }
+        if ctx.t + 1e-9 >= self.at {
+            Err(NodeError::new("the test monitor gave up"))
+        } else {
+            Ok(())
+        }
     }
 }
 
@@ -141,11 +150,42 @@ impl Package for TestPackage {
                 summary: "Runs for a number of ticks, logging its lifecycle.".into(),
                 params: vec![
                     ParamSpec::required("name", ParamType::Text, "Name in the log."),
-                    ParamSpec::optional("ticks", ParamType::Integer { min: Some(1), max: None }, Literal::Integer(1), "Ticks until done."),
-                    ParamSpec::optional("succeed", ParamType::Bool, Literal::Bool(true), "Succeed when done."),
-                    ParamSpec::optional("fail_first", ParamType::Integer { min: Some(0), max: None }, Literal::Integer(0), "Runs that fail before one succeeds."),
-                    ParamSpec::optional("moves", ParamType::Bool, Literal::Bool(false), "Moves arm 0 down while running."),
-                    ParamSpec::optional("speed", ParamType::range(0.0, 1.0), Literal::Number(0.1), "Unused; a bounded number."),
+                    ParamSpec::optional(
+                        "ticks",
+                        ParamType::Integer {
+                            min: Some(1),
+                            max: None,
+                        },
+                        Literal::Integer(1),
+                        "Ticks until done.",
+                    ),
+                    ParamSpec::optional(
+                        "succeed",
+                        ParamType::Bool,
+                        Literal::Bool(true),
+                        "Succeed when done.",
+                    ),
+                    ParamSpec::optional(
+                        "fail_first",
+                        ParamType::Integer {
+                            min: Some(0),
+                            max: None,
+                        },
+                        Literal::Integer(0),
+                        "Runs that fail before one succeeds.",
+                    ),
+                    ParamSpec::optional(
+                        "moves",
+                        ParamType::Bool,
+                        Literal::Bool(false),
+                        "Moves arm 0 down while running.",
+                    ),
+                    ParamSpec::optional(
+                        "speed",
+                        ParamType::range(0.0, 1.0),
+                        Literal::Number(0.1),
+                        "Unused; a bounded number.",
+                    ),
                 ],
             },
             Factory::Skill(Box::new(move |config, _ctx: &mut BuildContext<'_>| {
@@ -159,10 +199,23 @@ impl Package for TestPackage {
                     #[allow(dead_code, reason = "declared to test bounds, not used")]
                     speed: f64,
                 }
-                let w: WithSpeed = ron::from_str(config).map_err(|e| BuildError::new(e.to_string()))?;
-                let c = ProbeConfig { name: w.name, ticks: w.ticks, succeed: w.succeed, fail_first: w.fail_first, moves: w.moves };
+                let w: WithSpeed =
+                    ron::from_str(config).map_err(|e| BuildError::new(e.to_string()))?;
+                let c = ProbeConfig {
+                    name: w.name,
+                    ticks: w.ticks,
+                    succeed: w.succeed,
+                    fail_first: w.fail_first,
+                    moves: w.moves,
+                };
                 let arms = if c.moves { vec![0] } else { vec![] };
-                Ok(Box::new(Probe { c, count: 0, runs: 0, log: log.clone(), arms }))
+                Ok(Box::new(Probe {
+                    c,
+                    count: 0,
+                    runs: 0,
+                    log: log.clone(),
+                    arms,
+                }))
             })),
         )?;
         r.register(
@@ -176,8 +229,13 @@ impl Package for TestPackage {
                 ],
             },
             Factory::Monitor(Box::new(|config, ctx| {
-                let c: PostAtConfig = ron::from_str(config).map_err(|e| BuildError::new(e.to_string()))?;
-                Ok(Box::new(PostAt { kind: ctx.blackboard.event_kind(&c.event), at: c.at, done: false }))
+                let c: PostAtConfig =
+                    ron::from_str(config).map_err(|e| BuildError::new(e.to_string()))?;
+                Ok(Box::new(PostAt {
+                    kind: ctx.blackboard.event_kind(&c.event),
+                    at: c.at,
+                    done: false,
+                }))
             })),
         )?;
         r.register(
@@ -185,7 +243,11 @@ impl Package for TestPackage {
                 name: "test.fail_at".into(),
                 kind: NodeKind::Monitor,
                 summary: "Fails at a time.".into(),
-                params: vec![ParamSpec::required("at", ParamType::non_negative(), "Time (s).")],
+                params: vec![ParamSpec::required(
+                    "at",
+                    ParamType::non_negative(),
+                    "Time (s).",
+                )],
             },
             Factory::Monitor(Box::new(|config, _ctx| {
                 #[derive(Deserialize)]
@@ -203,7 +265,13 @@ impl Package for TestPackage {
 pub fn registry() -> (Registry, Log) {
     let log: Log = Arc::default();
     let mut r = Registry::with_core();
-    r.add_package(&TestPackage { log: log.clone() }, Origin::Builtin { package: "test".into() }).unwrap();
+    r.add_package(
+        &TestPackage { log: log.clone() },
+        Origin::Builtin {
+            package: "test".into(),
+        },
+    )
+    .unwrap();
     (r, log)
 }
 
@@ -250,18 +318,41 @@ pub fn step_tree(text: &str, overrides: &[(&str, &str)], max: usize) -> Stepped 
     let path = write(&dir, "tree.ron", text);
     let backend = ScriptedBackend::bimanual();
     let options = LoadOptions {
-        overrides: overrides.iter().map(|(a, b)| (a.to_string(), b.to_string())).collect(),
+        overrides: overrides
+            .iter()
+            .map(|(a, b)| (a.to_string(), b.to_string()))
+            .collect(),
         backend: Some(sous_api::Backend::info(&backend).clone()),
+        ..Default::default()
     };
-    let tree = load_tree(&path, &registry, &options).unwrap_or_else(|d| panic!("tree refused:\n{d}"));
-    let built = build_tree(&tree, &registry, sous_api::Backend::info(&backend), &dir).unwrap_or_else(|d| panic!("{d}"));
+    let tree =
+        load_tree(&path, &registry, &options).unwrap_or_else(|d| panic!("tree refused:\n{d}"));
+    let built = build_tree(&tree, &registry, sous_api::Backend::info(&backend), &dir)
+        .unwrap_or_else(|d| panic!("{d}"));
     let paths = tree.leaves.iter().map(|l| l.path.clone()).collect();
-    let mut ex = Executor::new(backend, built, paths, RunOptions { max_time: max as f64 * 0.001, ..Default::default() }).unwrap();
-    let mut out = Stepped { log: vec![], ends: vec![], transitions: vec![], knife: vec![], status: RunStatus::TimeLimit };
+    let mut ex = Executor::new(
+        backend,
+        built,
+        paths,
+        RunOptions {
+            max_time: max as f64 * 0.001,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let mut out = Stepped {
+        log: vec![],
+        ends: vec![],
+        transitions: vec![],
+        knife: vec![],
+        status: RunStatus::TimeLimit,
+    };
     for _ in 0..max {
         let end = ex.step();
-        out.transitions.push(ex.transitions().iter().map(|t| (t.leaf, t.kind)).collect());
-        out.knife.push((ex.commands()[0], ex.observation().arms[0].pose));
+        out.transitions
+            .push(ex.transitions().iter().map(|t| (t.leaf, t.kind)).collect());
+        out.knife
+            .push((ex.commands()[0], ex.observation().arms[0].pose));
         out.ends.push(end.clone());
         if let Some(s) = end {
             out.status = s;

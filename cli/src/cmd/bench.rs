@@ -35,7 +35,11 @@ struct TreeArgs {
 pub fn run(args: Args) -> CliResult {
     match args.what {
         What::Tree(t) => {
-            println!("{:<34} {:>12}", format!("shape (N = {})", t.nodes), "ns per node");
+            println!(
+                "{:<34} {:>12}",
+                format!("shape (N = {})", t.nodes),
+                "ns per node"
+            );
             for (name, shape) in [
                 ("A: sequence, completes each tick", Shape::Sequence),
                 ("B: reactive, one Running leaf", Shape::Reactive),
@@ -43,7 +47,10 @@ pub fn run(args: Args) -> CliResult {
                 let ns = measure(shape, t.nodes, t.ticks, t.repeats).map_err(CliError::Failed)?;
                 println!("{name:<34} {ns:>12.2}");
             }
-            println!("median of {} repeats of {} ticks, wall time on one thread", t.repeats, t.ticks);
+            println!(
+                "median of {} repeats of {} ticks, wall time on one thread",
+                t.repeats, t.ticks
+            );
             Ok(())
         }
         What::Sim(s) => crate::cmd::bench_sim::run(s),

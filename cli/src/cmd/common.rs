@@ -53,7 +53,9 @@ pub fn load_and_build(args: &TreeArgs) -> Result<Loaded, CliError> {
     let mut overrides = Vec::new();
     for s in &args.set {
         let Some((name, value)) = s.split_once('=') else {
-            return Err(CliError::BadInput(format!("--set {s}: expected NAME=VALUE")));
+            return Err(CliError::BadInput(format!(
+                "--set {s}: expected NAME=VALUE"
+            )));
         };
         overrides.push((name.trim().to_string(), value.trim().to_string()));
     }
@@ -63,13 +65,31 @@ pub fn load_and_build(args: &TreeArgs) -> Result<Loaded, CliError> {
     if let Some(t) = args.thickness {
         overrides.push(("thickness".into(), sous_api::format_float(t)));
     }
-    let robot = crate::robot::open(&RobotRequest { setup: args.robot.clone(), seed: args.seed, food: args.food.clone() })?;
+    let robot = crate::robot::open(&RobotRequest {
+        setup: args.robot.clone(),
+        seed: args.seed,
+        food: args.food.clone(),
+    })?;
     let info = robot.backend.info().clone();
-    let optional_overrides = args.food.iter().map(|f| ("food".to_string(), f.clone())).collect();
-    let options = LoadOptions { overrides, optional_overrides, backend: Some(info.clone()) };
+    let optional_overrides = args
+        .food
+        .iter()
+        .map(|f| ("food".to_string(), f.clone()))
+        .collect();
+    let options = LoadOptions {
+        overrides,
+        optional_overrides,
+        backend: Some(info.clone()),
+    };
     let tree = load_tree(&args.tree, &registry, &options)
         .map_err(|d| CliError::BadInput(d.to_string().trim_end().to_string()))?;
     let root = project_root(&Arc::clone(&tree.file));
-    let built = build_tree(&tree, &registry, &info, &root).map_err(|d| CliError::BadInput(d.to_string().trim_end().to_string()))?;
-    Ok(Loaded { robot, tree, built, setup: args.robot.clone() })
+    let built = build_tree(&tree, &registry, &info, &root)
+        .map_err(|d| CliError::BadInput(d.to_string().trim_end().to_string()))?;
+    Ok(Loaded {
+        robot,
+        tree,
+        built,
+        setup: args.robot.clone(),
+    })
 }

@@ -34,7 +34,10 @@ pub fn run(args: Args) -> CliResult {
     let tree_name = loaded.tree.file.display().to_string();
     let info = loaded.robot.backend.info().clone();
     let paths: Vec<String> = loaded.tree.leaves.iter().map(|l| l.path.clone()).collect();
-    let options = RunOptions { max_time: args.max_time, safety: loaded.robot.safety.clone() };
+    let options = RunOptions {
+        max_time: args.max_time,
+        safety: loaded.robot.safety.clone(),
+    };
     let food_key = loaded.built.blackboard.key("food");
     let mut executor = Executor::new(loaded.robot.backend, loaded.built, paths.clone(), options)
         .map_err(CliError::BadInput)?;
@@ -49,27 +52,45 @@ pub fn run(args: Args) -> CliResult {
         }
     });
     if !quiet {
-        println!("running {tree_name} on {} ({} arms)", info.name, info.arms.len());
+        println!(
+            "running {tree_name} on {} ({} arms)",
+            info.name,
+            info.arms.len()
+        );
     }
     let wall = Instant::now();
     let mut executor = executor;
     while executor.step().is_none() {}
     let food_predicted = food_key.and_then(|k| executor.blackboard().text(k).map(str::to_string));
     let (report, _backend) = executor.into_report();
-    let summary = summarize(&tree_name, &info, &report, wall.elapsed().as_secs_f64(), food_predicted);
+    let summary = summarize(
+        &tree_name,
+        &info,
+        &report,
+        wall.elapsed().as_secs_f64(),
+        food_predicted,
+    );
     print_table(&summary);
     if let Some(path) = &args.summary {
-        let text = serde_json::to_string_pretty(&summary).map_err(|e| CliError::Failed(e.to_string()))?;
-        std::fs::write(path, text).map_err(|e| CliError::Failed(format!("{}: {e}", path.display())))?;
+        let text =
+            serde_json::to_string_pretty(&summary).map_err(|e| CliError::Failed(e.to_string()))?;
+        std::fs::write(path, text)
+            .map_err(|e| CliError::Failed(format!("{}: {e}", path.display())))?;
     }
     if let Some(e) = &report.recording_error {
         eprintln!("warning: the recording is incomplete: {e}");
     }
     match report.status {
         RunStatus::Success => Ok(()),
-        RunStatus::Failure => Err(CliError::Failed(failure_reason(&summary, "the tree failed"))),
+        RunStatus::Failure => Err(CliError::Failed(failure_reason(
+            &summary,
+            "the tree failed",
+        ))),
         RunStatus::SafetyStop => Err(CliError::Failed(failure_reason(&summary, "safety stop"))),
-        RunStatus::TimeLimit => Err(CliError::Failed(format!("the run reached its time limit of {} s", args.max_time))),
+        RunStatus::TimeLimit => Err(CliError::Failed(format!(
+            "the run reached its time limit of {} s",
+            args.max_time
+        ))),
     }
 }
 
@@ -85,14 +106,20 @@ fn failure_reason(s: &sous_framework::summary::RunSummary, default: &str) -> Str
 
 fn print_progress(p: &Progress<'_>) {
     match p {
-        Progress::Leaf { transition, path, error } => {
+        Progress::Leaf {
+            transition,
+            path,
+            error,
+        } => {
             let t = transition.t;
             match transition.kind {
                 TransitionKind::Started => println!("[{t:8.3} s] ▶ {path}"),
                 TransitionKind::Succeeded => println!("[{t:8.3} s] ✔ {path}"),
                 TransitionKind::Failed => println!("[{t:8.3} s] ✘ {path}"),
                 TransitionKind::Halted => println!("[{t:8.3} s] ■ {path} (halted)"),
-                TransitionKind::Error => println!("[{t:8.3} s] ✘ {path}: {}", error.unwrap_or("error")),
+                TransitionKind::Error => {
+                    println!("[{t:8.3} s] ✘ {path}: {}", error.unwrap_or("error"))
+                }
             }
         }
         Progress::Event { t, kind, source } => println!("[{t:8.3} s] ● event {kind} from {source}"),
@@ -102,8 +129,15 @@ fn print_progress(p: &Progress<'_>) {
 
 fn print_table(s: &sous_framework::summary::RunSummary) {
     println!();
-    println!("{:<22} {}", "status", format!("{:?}", s.status).to_lowercase());
-    println!("{:<22} {:.3} s robot time, {:.3} s wall time", "duration", s.sim_time_s, s.wall_time_s);
+    println!(
+        "{:<22} {}",
+        "status",
+        format!("{:?}", s.status).to_lowercase()
+    );
+    println!(
+        "{:<22} {:.3} s robot time, {:.3} s wall time",
+        "duration", s.sim_time_s, s.wall_time_s
+    );
     println!("{:<22} {}", "cycles", s.cycles);
     for (arm, f) in &s.peak_force_n {
         println!("{:<22} {f:.1} N", format!("peak force ({arm})"));
@@ -117,9 +151,17 @@ fn print_table(s: &sous_framework::summary::RunSummary) {
         println!("{:<22} {f}", "food recognised");
     }
     if !s.slices.is_empty() {
-        println!("\n{:>5}  {:>9}  {:>14}", "slice", "time (s)", "thickness (mm)");
+        println!(
+            "\n{:>5}  {:>9}  {:>14}",
+            "slice", "time (s)", "thickness (mm)"
+        );
         for (i, sl) in s.slices.iter().enumerate() {
-            println!("{:>5}  {:>9.3}  {:>14.2}", i + 1, sl.t, sl.thickness_m * 1e3);
+            println!(
+                "{:>5}  {:>9.3}  {:>14.2}",
+                i + 1,
+                sl.t,
+                sl.thickness_m * 1e3
+            );
         }
     }
     for stop in &s.safety_stops {

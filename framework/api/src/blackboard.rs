@@ -184,7 +184,10 @@ impl Blackboard {
 
     /// The name of a key.
     pub fn name(&self, key: KeyId) -> &str {
-        self.names.get(key.0 as usize).map(String::as_str).unwrap_or("?")
+        self.names
+            .get(key.0 as usize)
+            .map(String::as_str)
+            .unwrap_or("?")
     }
 
     /// The declared type of a key.
@@ -216,7 +219,10 @@ impl Blackboard {
     /// Writes a key; the value must have the key's declared type.
     pub fn set(&mut self, key: KeyId, value: Value) -> Result<(), BlackboardError> {
         let i = key.0 as usize;
-        let declared = *self.types.get(i).ok_or(BlackboardError::UnknownKey(key.0))?;
+        let declared = *self
+            .types
+            .get(i)
+            .ok_or(BlackboardError::UnknownKey(key.0))?;
         if declared != value.value_type() {
             return Err(BlackboardError::TypeConflict {
                 key: self.names[i].clone(),
@@ -261,7 +267,10 @@ impl Blackboard {
 
     /// The name of an event kind.
     pub fn event_name(&self, kind: EventKind) -> &str {
-        self.event_names.get(kind.0 as usize).map(String::as_str).unwrap_or("?")
+        self.event_names
+            .get(kind.0 as usize)
+            .map(String::as_str)
+            .unwrap_or("?")
     }
 
     /// Registers a source of events (a monitor) and returns its index.
@@ -272,7 +281,10 @@ impl Blackboard {
 
     /// The name of an event source.
     pub fn source_name(&self, source: u32) -> &str {
-        self.sources.get(source as usize).map(String::as_str).unwrap_or("tree")
+        self.sources
+            .get(source as usize)
+            .map(String::as_str)
+            .unwrap_or("tree")
     }
 
     /// Appends an event to the log.
@@ -285,7 +297,10 @@ impl Blackboard {
 
     /// Time of the latest event of `kind`, if any.
     pub fn last_event(&self, kind: EventKind) -> Option<f64> {
-        self.last_event.get(kind.0 as usize).copied().filter(|t| t.is_finite())
+        self.last_event
+            .get(kind.0 as usize)
+            .copied()
+            .filter(|t| t.is_finite())
     }
 
     /// Whether an event of `kind` happened at or after `since`.
@@ -306,7 +321,9 @@ mod tests {
     #[test]
     fn a_key_keeps_its_first_type() {
         let mut bb = Blackboard::new();
-        let k = bb.declare("food", ValueType::Text).expect("first declaration");
+        let k = bb
+            .declare("food", ValueType::Text)
+            .expect("first declaration");
         assert_eq!(bb.declare("food", ValueType::Text), Ok(k));
         assert!(matches!(
             bb.declare("food", ValueType::Number),

@@ -15,7 +15,10 @@ pub struct Wrench {
 impl Wrench {
     /// No force and no torque.
     pub fn zeros() -> Self {
-        Wrench { force: Vector3::zeros(), torque: Vector3::zeros() }
+        Wrench {
+            force: Vector3::zeros(),
+            torque: Vector3::zeros(),
+        }
     }
 
     /// The six components (fx, fy, fz, tx, ty, tz).
@@ -32,7 +35,10 @@ impl Wrench {
 
     /// Whether every component is finite.
     pub fn is_finite(&self) -> bool {
-        self.force.iter().chain(self.torque.iter()).all(|v| v.is_finite())
+        self.force
+            .iter()
+            .chain(self.torque.iter())
+            .all(|v| v.is_finite())
     }
 }
 

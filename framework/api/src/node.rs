@@ -121,7 +121,9 @@ pub struct NodeError {
 impl NodeError {
     /// An error with a message.
     pub fn new(message: impl Into<String>) -> Self {
-        NodeError { message: message.into() }
+        NodeError {
+            message: message.into(),
+        }
     }
 }
 
@@ -191,12 +193,18 @@ pub struct BuildError {
 impl BuildError {
     /// An error about the node as a whole.
     pub fn new(message: impl Into<String>) -> Self {
-        BuildError { message: message.into(), param: None }
+        BuildError {
+            message: message.into(),
+            param: None,
+        }
     }
 
     /// An error about one parameter; the framework points at that parameter in the tree file.
     pub fn param(param: impl Into<String>, message: impl Into<String>) -> Self {
-        BuildError { message: message.into(), param: Some(param.into()) }
+        BuildError {
+            message: message.into(),
+            param: Some(param.into()),
+        }
     }
 }
 
@@ -219,7 +227,10 @@ impl BuildContext<'_> {
             let names: Vec<&str> = self.backend.arms.iter().map(|a| a.name.as_str()).collect();
             BuildError::param(
                 param,
-                format!("no arm named `{name}` on this robot; its arms are: {}", names.join(", ")),
+                format!(
+                    "no arm named `{name}` on this robot; its arms are: {}",
+                    names.join(", ")
+                ),
             )
         })
     }

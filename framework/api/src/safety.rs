@@ -56,14 +56,17 @@ impl SafetyLimits {
         ];
         for (name, v) in positive {
             if !(v.is_finite() && v > 0.0) {
-                return Err(format!("safety limit `{name}` must be a positive number, found {v}"));
+                return Err(format!(
+                    "safety limit `{name}` must be a positive number, found {v}"
+                ));
             }
         }
         let (lo, hi) = (self.workspace_min, self.workspace_max);
         if !(lo.0 < hi.0 && lo.1 < hi.1 && lo.2 < hi.2) {
-            return Err("safety `workspace_min` must be below `workspace_max` on every axis".into());
+            return Err(
+                "safety `workspace_min` must be below `workspace_max` on every axis".into(),
+            );
         }
         Ok(())
     }
 }
-

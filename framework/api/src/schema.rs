@@ -45,16 +45,25 @@ pub enum ParamType {
 
 impl ParamType {
     /// An unbounded number.
-    pub const NUMBER: ParamType = ParamType::Number { min: None, max: None };
+    pub const NUMBER: ParamType = ParamType::Number {
+        min: None,
+        max: None,
+    };
 
     /// A number that must be positive or zero.
     pub fn non_negative() -> ParamType {
-        ParamType::Number { min: Some(0.0), max: None }
+        ParamType::Number {
+            min: Some(0.0),
+            max: None,
+        }
     }
 
     /// A number within `[min, max]`.
     pub fn range(min: f64, max: f64) -> ParamType {
-        ParamType::Number { min: Some(min), max: Some(max) }
+        ParamType::Number {
+            min: Some(min),
+            max: Some(max),
+        }
     }
 
     /// How the type reads in messages and docs.
@@ -142,17 +151,35 @@ pub struct ParamSpec {
 impl ParamSpec {
     /// A required parameter.
     pub fn required(name: &str, ty: ParamType, doc: &str) -> Self {
-        ParamSpec { name: name.into(), ty, default: None, optional: false, doc: doc.into() }
+        ParamSpec {
+            name: name.into(),
+            ty,
+            default: None,
+            optional: false,
+            doc: doc.into(),
+        }
     }
 
     /// A parameter that may be left out, with no default: the node receives no value for it.
     pub fn omittable(name: &str, ty: ParamType, doc: &str) -> Self {
-        ParamSpec { name: name.into(), ty, default: None, optional: true, doc: doc.into() }
+        ParamSpec {
+            name: name.into(),
+            ty,
+            default: None,
+            optional: true,
+            doc: doc.into(),
+        }
     }
 
     /// An optional parameter with a default.
     pub fn optional(name: &str, ty: ParamType, default: Literal, doc: &str) -> Self {
-        ParamSpec { name: name.into(), ty, default: Some(default), optional: true, doc: doc.into() }
+        ParamSpec {
+            name: name.into(),
+            ty,
+            default: Some(default),
+            optional: true,
+            doc: doc.into(),
+        }
     }
 }
 
@@ -197,8 +224,9 @@ pub struct NodeSpec {
 pub type SkillFactory =
     Box<dyn Fn(&str, &mut BuildContext<'_>) -> Result<Box<dyn Skill>, BuildError> + Send + Sync>;
 /// Builds a condition from its validated parameters (RON text).
-pub type ConditionFactory =
-    Box<dyn Fn(&str, &mut BuildContext<'_>) -> Result<Box<dyn Condition>, BuildError> + Send + Sync>;
+pub type ConditionFactory = Box<
+    dyn Fn(&str, &mut BuildContext<'_>) -> Result<Box<dyn Condition>, BuildError> + Send + Sync,
+>;
 /// Builds a monitor from its validated parameters (RON text).
 pub type MonitorFactory =
     Box<dyn Fn(&str, &mut BuildContext<'_>) -> Result<Box<dyn Monitor>, BuildError> + Send + Sync>;

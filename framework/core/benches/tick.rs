@@ -10,7 +10,10 @@ use sous_framework::bench::{Bench, Shape};
 use std::hint::black_box;
 
 fn ticks(c: &mut Criterion) {
-    for (name, shape) in [("sequence_100", Shape::Sequence), ("reactive_100", Shape::Reactive)] {
+    for (name, shape) in [
+        ("sequence_100", Shape::Sequence),
+        ("reactive_100", Shape::Reactive),
+    ] {
         let mut bench = Bench::new(shape, 100).expect("bench tree builds");
         c.bench_function(name, |b| b.iter(|| black_box(bench.tick())));
     }

@@ -15,8 +15,8 @@ use crate::engine::{Cycle, Engine};
 use crate::registry::{Origin, Registry};
 use crate::tree::load::{LoadOptions, load_tree};
 use sous_api::{
-    ArmCommand, ArmCommands, Blackboard, Factory, NodeError, NodeKind, NodeSpec, Observation, Package, RegisterError,
-    Registrar, Skill, Status, TickContext,
+    ArmCommand, ArmCommands, Blackboard, Factory, NodeError, NodeKind, NodeSpec, Observation,
+    Package, RegisterError, Registrar, Skill, Status, TickContext,
 };
 use std::time::Instant;
 
@@ -63,8 +63,14 @@ impl Package for BenchPackage {
             summary: summary.into(),
             params: vec![],
         };
-        r.register(spec("bench.succeed", "Succeeds at once."), Factory::Skill(Box::new(|_, _| Ok(Box::new(Instant0)))))?;
-        r.register(spec("bench.forever", "Runs forever."), Factory::Skill(Box::new(|_, _| Ok(Box::new(Forever)))))
+        r.register(
+            spec("bench.succeed", "Succeeds at once."),
+            Factory::Skill(Box::new(|_, _| Ok(Box::new(Instant0)))),
+        )?;
+        r.register(
+            spec("bench.forever", "Runs forever."),
+            Factory::Skill(Box::new(|_, _| Ok(Box::new(Forever)))),
+        )
     }
 }
 
@@ -74,7 +80,9 @@ pub fn tree_text(shape: Shape, n: usize) -> String {
     let children: Vec<String> = match shape {
         Shape::Sequence => (0..n).map(|_| "Skill(\"succeed\")".to_string()).collect(),
         Shape::Reactive => {
-            let mut v: Vec<String> = (0..n - 1).map(|_| "Condition(key: \"ready\", eq: true)".to_string()).collect();
+            let mut v: Vec<String> = (0..n - 1)
+                .map(|_| "Condition(key: \"ready\", eq: true)".to_string())
+                .collect();
             v.push("Skill(\"forever\")".into());
             v
         }
@@ -83,8 +91,15 @@ pub fn tree_text(shape: Shape, n: usize) -> String {
         Shape::Sequence => "Sequence",
         Shape::Reactive => "ReactiveSequence",
     };
-    let set = if shape == Shape::Reactive { "Set(\"ready\", true), " } else { "" };
-    format!("Tree(requires: [\"bench\"], root: Sequence([{set}{composite}([{}])]))", children.join(", "))
+    let set = if shape == Shape::Reactive {
+        "Set(\"ready\", true), "
+    } else {
+        ""
+    };
+    format!(
+        "Tree(requires: [\"bench\"], root: Sequence([{set}{composite}([{}])]))",
+        children.join(", ")
+    )
 }
 
 /// A ready-to-tick engine of a shape, with its blackboard and an observation of one arm.
@@ -99,7 +114,9 @@ pub struct Bench {
 
 impl std::fmt::Debug for Bench {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Bench").field("nodes", &self.engine.node_count()).finish()
+        f.debug_struct("Bench")
+            .field("nodes", &self.engine.node_count())
+            .finish()
     }
 }
 
@@ -107,20 +124,41 @@ impl Bench {
     /// Loads, validates and builds the tree of a shape through the registry.
     pub fn new(shape: Shape, n: usize) -> Result<Bench, String> {
         let mut registry = Registry::with_core();
-        registry.add_package(&BenchPackage, Origin::Builtin { package: "bench".into() }).map_err(|e| e.to_string())?;
+        registry
+            .add_package(
+                &BenchPackage,
+                Origin::Builtin {
+                    package: "bench".into(),
+                },
+            )
+            .map_err(|e| e.to_string())?;
         let dir = std::env::temp_dir().join(format!("sous-bench-{}", std::process::id()));
         std::fs::create_dir_all(&dir).map_err(|e| e.to_string())?;
         let path = dir.join(format!("{shape:?}-{n}.ron"));
         std::fs::write(&path, tree_text(shape, n)).map_err(|e| e.to_string())?;
         let backend = crate::scripted::ScriptedBackend::new(&[("arm", Default::default())]);
         let info = sous_api::Backend::info(&backend).clone();
-        let tree = load_tree(&path, &registry, &LoadOptions { backend: Some(info.clone()), ..Default::default() })
-            .map_err(|d| d.to_string())?;
+        let tree = load_tree(
+            &path,
+            &registry,
+            &LoadOptions {
+                backend: Some(info.clone()),
+                ..Default::default()
+            },
+        )
+        .map_err(|d| d.to_string())?;
         let built = build_tree(&tree, &registry, &info, &dir).map_err(|d| d.to_string())?;
         let mut obs = Observation::default();
         obs.arms.push(Default::default());
         let commands = ArmCommands::new(vec![ArmCommand::hold(obs.arms[0].pose)]);
-        let mut b = Bench { engine: built.engine, blackboard: built.blackboard, obs, commands, t: 0.0, n: n.max(1) };
+        let mut b = Bench {
+            engine: built.engine,
+            blackboard: built.blackboard,
+            obs,
+            commands,
+            t: 0.0,
+            n: n.max(1),
+        };
         // The first tick sets the blackboard key the conditions read and starts the Running leaf.
         b.tick();
         Ok(b)

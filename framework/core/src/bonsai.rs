@@ -52,8 +52,12 @@ pub fn to_behavior(n: &PlanNode) -> Option<Behavior<BonsaiLeaf>> {
             }
         }
         PlanKind::Timeout(s, c) => Behavior::Timeout(*s, Box::new(to_behavior(c)?)),
-        PlanKind::Retry(k, c) if *k <= MAX_UNROLL => Behavior::Select(vec![to_behavior(c)?; *k as usize]),
-        PlanKind::Repeat(Some(k), c) if *k <= MAX_UNROLL => Behavior::Sequence(vec![to_behavior(c)?; *k as usize]),
+        PlanKind::Retry(k, c) if *k <= MAX_UNROLL => {
+            Behavior::Select(vec![to_behavior(c)?; *k as usize])
+        }
+        PlanKind::Repeat(Some(k), c) if *k <= MAX_UNROLL => {
+            Behavior::Sequence(vec![to_behavior(c)?; *k as usize])
+        }
         PlanKind::Retry(..) | PlanKind::Repeat(..) => return None,
         PlanKind::Until(b, c) => {
             let cond = match &c.kind {

@@ -7,7 +7,9 @@ use crate::engine::{Engine, LeafNode, value_of};
 use crate::registry::Registry;
 use crate::ron_ast::Span;
 use crate::tree::load::{LeafPlanKind, LoadedTree};
-use sous_api::{BackendInfo, Blackboard, BuildContext, BuildError, Factory, Monitor, Value, ValueType};
+use sous_api::{
+    BackendInfo, Blackboard, BuildContext, BuildError, Factory, Monitor, Value, ValueType,
+};
 use std::path::Path;
 use std::sync::Arc;
 
@@ -25,7 +27,10 @@ pub struct MonitorSlot {
 
 impl std::fmt::Debug for MonitorSlot {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("MonitorSlot").field("name", &self.name).field("period", &self.period).finish()
+        f.debug_struct("MonitorSlot")
+            .field("name", &self.name)
+            .field("period", &self.period)
+            .finish()
     }
 }
 
@@ -54,31 +59,56 @@ pub fn build_tree(
         let locate = |err: &BuildError| -> Span {
             err.param
                 .as_ref()
-                .and_then(|p| leaf.param_spans.iter().find(|(n, _)| n == p).map(|(_, s)| *s))
+                .and_then(|p| {
+                    leaf.param_spans
+                        .iter()
+                        .find(|(n, _)| n == p)
+                        .map(|(_, s)| *s)
+                })
                 .unwrap_or(leaf.span)
         };
         let built = match &leaf.kind {
             LeafPlanKind::Registered { entry, config, .. } => {
                 let Ok(e) = registry.lookup(entry) else {
-                    diags.error(&leaf.file, leaf.span, format!("`{entry}` is no longer registered"));
+                    diags.error(
+                        &leaf.file,
+                        leaf.span,
+                        format!("`{entry}` is no longer registered"),
+                    );
                     continue;
                 };
-                let mut ctx = BuildContext { backend, blackboard: &mut blackboard, base_dir };
+                let mut ctx = BuildContext {
+                    backend,
+                    blackboard: &mut blackboard,
+                    base_dir,
+                };
                 let result = match &e.factory {
                     Factory::Skill(f) => f(config, &mut ctx).map(LeafNode::Skill),
                     Factory::Condition(f) => f(config, &mut ctx).map(LeafNode::Condition),
                     Factory::Monitor(_) => Err(BuildError::new("a monitor cannot be a leaf")),
                 };
-                result.map_err(|err| (locate(&err), format!("cannot build `{entry}`: {}", err.message)))
+                result.map_err(|err| {
+                    (
+                        locate(&err),
+                        format!("cannot build `{entry}`: {}", err.message),
+                    )
+                })
             }
             LeafPlanKind::Compare { key, op, value } => {
                 let v = value_of(value);
-                declare(&mut blackboard, key, &v).map(|k| LeafNode::Compare { key: k, op: *op, value: v })
+                declare(&mut blackboard, key, &v)
+                    .map(|k| LeafNode::Compare {
+                        key: k,
+                        op: *op,
+                        value: v,
+                    })
                     .map_err(|m| (leaf.span, m))
             }
             LeafPlanKind::Set { key, value } => {
                 let v = value_of(value);
-                declare(&mut blackboard, key, &v).map(|k| LeafNode::Set { key: k, value: v }).map_err(|m| (leaf.span, m))
+                declare(&mut blackboard, key, &v)
+                    .map(|k| LeafNode::Set { key: k, value: v })
+                    .map_err(|m| (leaf.span, m))
             }
         };
         match built {
@@ -88,18 +118,38 @@ pub fn build_tree(
     }
     let mut monitors = Vec::new();
     for m in &tree.monitors {
-        let Ok(e) = registry.lookup(&m.entry) else { continue };
-        let Factory::Monitor(f) = &e.factory else { continue };
-        let mut ctx = BuildContext { backend, blackboard: &mut blackboard, base_dir };
+        let Ok(e) = registry.lookup(&m.entry) else {
+            continue;
+        };
+        let Factory::Monitor(f) = &e.factory else {
+            continue;
+        };
+        let mut ctx = BuildContext {
+            backend,
+            blackboard: &mut blackboard,
+            base_dir,
+        };
         match f(&m.config, &mut ctx) {
             Ok(monitor) => {
                 let period = monitor.period();
                 if !(period.is_finite() && period > 0.0) {
-                    diags.error(&m.file, m.span, format!("monitor `{}` reports a period of {period} s; it must be positive", m.entry));
+                    diags.error(
+                        &m.file,
+                        m.span,
+                        format!(
+                            "monitor `{}` reports a period of {period} s; it must be positive",
+                            m.entry
+                        ),
+                    );
                     continue;
                 }
                 let source = blackboard.add_source(crate::registry::short_name(&m.entry));
-                monitors.push(MonitorSlot { name: m.entry.clone(), monitor, period, source });
+                monitors.push(MonitorSlot {
+                    name: m.entry.clone(),
+                    monitor,
+                    period,
+                    source,
+                });
             }
             Err(err) => {
                 let span = err
@@ -107,14 +157,22 @@ pub fn build_tree(
                     .as_ref()
                     .and_then(|p| m.param_spans.iter().find(|(n, _)| n == p).map(|(_, s)| *s))
                     .unwrap_or(m.span);
-                diags.error(&m.file, span, format!("cannot build monitor `{}`: {}", m.entry, err.message));
+                diags.error(
+                    &m.file,
+                    span,
+                    format!("cannot build monitor `{}`: {}", m.entry, err.message),
+                );
             }
         }
     }
     if !diags.is_empty() {
         return Err(diags);
     }
-    Ok(BuiltTree { engine: Engine::new(&tree.root, leaves), monitors, blackboard })
+    Ok(BuiltTree {
+        engine: Engine::new(&tree.root, leaves),
+        monitors,
+        blackboard,
+    })
 }
 
 fn declare(bb: &mut Blackboard, key: &str, v: &Value) -> Result<sous_api::KeyId, String> {
@@ -126,7 +184,9 @@ fn declare(bb: &mut Blackboard, key: &str, v: &Value) -> Result<sous_api::KeyId,
 /// as the nearest ancestor of the tree file that holds `robots/` or `Cargo.toml`, else the current
 /// directory.
 pub fn project_root(tree_file: &Arc<Path>) -> std::path::PathBuf {
-    let start = tree_file.canonicalize().unwrap_or_else(|_| tree_file.to_path_buf());
+    let start = tree_file
+        .canonicalize()
+        .unwrap_or_else(|_| tree_file.to_path_buf());
     for dir in start.ancestors().skip(1) {
         if dir.join("robots").is_dir() || dir.join("Cargo.toml").is_file() {
             return dir.to_path_buf();

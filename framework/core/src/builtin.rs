@@ -2,8 +2,8 @@
 
 use serde::Deserialize;
 use sous_api::{
-    BuildContext, BuildError, Condition, EventKind, Factory, NodeError, NodeKind, NodeSpec, Package, ParamSpec,
-    ParamType, RegisterError, Registrar, TickContext,
+    BuildContext, BuildError, Condition, EventKind, Factory, NodeError, NodeKind, NodeSpec,
+    Package, ParamSpec, ParamType, RegisterError, Registrar, TickContext,
 };
 
 /// The `sous.core` package: conditions on the event log.
@@ -39,8 +39,11 @@ struct EventConfig {
 }
 
 fn build_event(config: &str, ctx: &mut BuildContext<'_>) -> Result<Box<dyn Condition>, BuildError> {
-    let c: EventConfig = ron::from_str(config).map_err(|e| BuildError::new(format!("bad parameters: {e}")))?;
-    Ok(Box::new(EventSeen { kind: ctx.blackboard.event_kind(&c.is) }))
+    let c: EventConfig =
+        ron::from_str(config).map_err(|e| BuildError::new(format!("bad parameters: {e}")))?;
+    Ok(Box::new(EventSeen {
+        kind: ctx.blackboard.event_kind(&c.is),
+    }))
 }
 
 /// `core.event`: an event of a kind since the current scope began.

@@ -21,7 +21,14 @@ pub struct Diagnostic {
 impl fmt::Display for Diagnostic {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match &self.file {
-            Some(file) => write!(f, "{}:{}:{}: {}", file.display(), self.pos.line, self.pos.col, self.message)?,
+            Some(file) => write!(
+                f,
+                "{}:{}:{}: {}",
+                file.display(),
+                self.pos.line,
+                self.pos.col,
+                self.message
+            )?,
             None => write!(f, "{}", self.message)?,
         }
         if let Some(help) = &self.help {
@@ -45,17 +52,38 @@ impl Diagnostics {
 
     /// Records a problem at `span` of `file`.
     pub fn error(&mut self, file: &Arc<Path>, span: Span, message: impl Into<String>) {
-        self.push(Diagnostic { file: Some(file.clone()), pos: span.start, message: message.into(), help: None });
+        self.push(Diagnostic {
+            file: Some(file.clone()),
+            pos: span.start,
+            message: message.into(),
+            help: None,
+        });
     }
 
     /// Records a problem with a hint.
-    pub fn error_help(&mut self, file: &Arc<Path>, span: Span, message: impl Into<String>, help: Option<String>) {
-        self.push(Diagnostic { file: Some(file.clone()), pos: span.start, message: message.into(), help });
+    pub fn error_help(
+        &mut self,
+        file: &Arc<Path>,
+        span: Span,
+        message: impl Into<String>,
+        help: Option<String>,
+    ) {
+        self.push(Diagnostic {
+            file: Some(file.clone()),
+            pos: span.start,
+            message: message.into(),
+            help,
+        });
     }
 
     /// Records a problem that no file position belongs to (a command-line argument).
     pub fn general(&mut self, message: impl Into<String>, help: Option<String>) {
-        self.push(Diagnostic { file: None, pos: Pos::default(), message: message.into(), help });
+        self.push(Diagnostic {
+            file: None,
+            pos: Pos::default(),
+            message: message.into(),
+            help,
+        });
     }
 
     /// Records a problem.
@@ -81,7 +109,9 @@ impl Diagnostics {
         v.sort_by(|a, b| {
             let fa: Option<PathBuf> = a.file.as_deref().map(Path::to_path_buf);
             let fb: Option<PathBuf> = b.file.as_deref().map(Path::to_path_buf);
-            fa.cmp(&fb).then(a.pos.line.cmp(&b.pos.line)).then(a.pos.col.cmp(&b.pos.col))
+            fa.cmp(&fb)
+                .then(a.pos.line.cmp(&b.pos.line))
+                .then(a.pos.col.cmp(&b.pos.col))
         });
         v
     }
@@ -111,7 +141,10 @@ impl fmt::Display for Diagnostics {
 impl std::error::Error for Diagnostics {}
 
 /// The candidates closest to `word` (by Damerau–Levenshtein distance, then Jaro–Winkler), as a hint.
-pub fn did_you_mean<'a>(word: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<String> {
+pub fn did_you_mean<'a>(
+    word: &str,
+    candidates: impl IntoIterator<Item = &'a str>,
+) -> Option<String> {
     let mut best: Vec<(usize, &str)> = candidates
         .into_iter()
         .filter(|c| *c != word)
@@ -139,8 +172,14 @@ mod tests {
     #[test]
     fn suggests_close_names_only() {
         let names = ["Sequence", "Fallback", "ReactiveSequence", "Timeout"];
-        assert_eq!(did_you_mean("Sequnce", names), Some("did you mean `Sequence`?".into()));
-        assert_eq!(did_you_mean("Timout", names), Some("did you mean `Timeout`?".into()));
+        assert_eq!(
+            did_you_mean("Sequnce", names),
+            Some("did you mean `Sequence`?".into())
+        );
+        assert_eq!(
+            did_you_mean("Timout", names),
+            Some("did you mean `Timeout`?".into())
+        );
         assert_eq!(did_you_mean("Banana", names), None);
     }
 }

@@ -5,7 +5,9 @@ use crate::tree::load::{LoadedTree, PlanKind, PlanNode};
 /// Writes the inlined tree as a DOT digraph: composites as boxes, leaves as ellipses (skills) or
 /// diamonds (checks), subtrees as clusters.
 pub fn to_dot(tree: &LoadedTree) -> String {
-    let mut out = String::from("digraph tree {\n  rankdir=TB;\n  node [fontname=\"Helvetica\", fontsize=11];\n");
+    let mut out = String::from(
+        "digraph tree {\n  rankdir=TB;\n  node [fontname=\"Helvetica\", fontsize=11];\n",
+    );
     let mut next = 0usize;
     emit(&tree.root, tree, &mut out, &mut next, None);
     out.push_str("}\n");
@@ -16,16 +18,28 @@ fn escape(s: &str) -> String {
     s.replace('\\', "\\\\").replace('"', "\\\"")
 }
 
-fn emit(n: &PlanNode, tree: &LoadedTree, out: &mut String, next: &mut usize, parent: Option<usize>) -> usize {
+fn emit(
+    n: &PlanNode,
+    tree: &LoadedTree,
+    out: &mut String,
+    next: &mut usize,
+    parent: Option<usize>,
+) -> usize {
     let id = *next;
     *next += 1;
     let (shape, label) = match &n.kind {
         PlanKind::Leaf(i) => {
             let is_skill = matches!(
                 tree.leaves.get(*i).map(|l| &l.kind),
-                Some(crate::tree::load::LeafPlanKind::Registered { kind: sous_api::NodeKind::Skill, .. })
+                Some(crate::tree::load::LeafPlanKind::Registered {
+                    kind: sous_api::NodeKind::Skill,
+                    ..
+                })
             );
-            (if is_skill { "ellipse" } else { "diamond" }, n.label.clone())
+            (
+                if is_skill { "ellipse" } else { "diamond" },
+                n.label.clone(),
+            )
         }
         PlanKind::SubTree(name, _) => ("folder", format!("SubTree {name}")),
         PlanKind::Wait(_) => ("ellipse", n.label.clone()),

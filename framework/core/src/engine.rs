@@ -9,10 +9,11 @@
 //! fixed record, so a tick is a walk over arrays with one dynamic call per leaf and no allocation.
 
 use crate::tree::format::ControlOp;
-use crate::tree::load::{LeafPlan, LeafPlanKind, ParallelPolicy, PlanKind, PlanNode};
 use crate::tree::format::{CompareOp, DecoratorOp};
+use crate::tree::load::{LeafPlan, LeafPlanKind, ParallelPolicy, PlanKind, PlanNode};
 use sous_api::{
-    ArmCommand, ArmCommands, Blackboard, Condition, KeyId, NodeError, Observation, Skill, Status, TickContext, Value,
+    ArmCommand, ArmCommands, Blackboard, Condition, KeyId, NodeError, Observation, Skill, Status,
+    TickContext, Value,
 };
 
 /// Slack when comparing times, so that a 1.0 s timeout ticked at 1 ms expires after exactly 1000 cycles.
@@ -161,7 +162,14 @@ impl Engine {
             children: Vec::new(),
             state: Vec::new(),
             child_result: Vec::new(),
-            leaves: leaves.into_iter().map(|node| LeafSlot { node, node_id: 0, error: None }).collect(),
+            leaves: leaves
+                .into_iter()
+                .map(|node| LeafSlot {
+                    node,
+                    node_id: 0,
+                    error: None,
+                })
+                .collect(),
             transitions: Vec::with_capacity(1024),
             halts: 0,
         };
@@ -198,7 +206,10 @@ impl Engine {
         };
         let kids: Vec<&PlanNode> = match &n.kind {
             PlanKind::Control(_, cs) => cs.iter().collect(),
-            PlanKind::Decorator(_, c) | PlanKind::Timeout(_, c) | PlanKind::Retry(_, c) | PlanKind::Repeat(_, c) => {
+            PlanKind::Decorator(_, c)
+            | PlanKind::Timeout(_, c)
+            | PlanKind::Retry(_, c)
+            | PlanKind::Repeat(_, c) => {
                 vec![c.as_ref()]
             }
             PlanKind::Until(b, c) => vec![b.as_ref(), c.as_ref()],
@@ -206,7 +217,11 @@ impl Engine {
         };
         let id = self.nodes.len() as u32;
         let first = self.children.len() as u32;
-        self.nodes.push(EngineNode { op, first, len: kids.len() as u32 });
+        self.nodes.push(EngineNode {
+            op,
+            first,
+            len: kids.len() as u32,
+        });
         self.children.extend(std::iter::repeat_n(0, kids.len()));
         for (k, child) in kids.into_iter().enumerate() {
             let cid = self.flatten(child);
@@ -232,12 +247,17 @@ impl Engine {
 
     /// Whether a leaf is Running now.
     pub fn is_running(&self, leaf: usize) -> bool {
-        self.leaves.get(leaf).is_some_and(|l| self.state[l.node_id as usize].running)
+        self.leaves
+            .get(leaf)
+            .is_some_and(|l| self.state[l.node_id as usize].running)
     }
 
     /// Whether the leaf is a skill (as opposed to a check).
     pub fn is_skill(&self, leaf: usize) -> bool {
-        matches!(self.leaves.get(leaf).map(|l| &l.node), Some(LeafNode::Skill(_)))
+        matches!(
+            self.leaves.get(leaf).map(|l| &l.node),
+            Some(LeafNode::Skill(_))
+        )
     }
 
     /// The error of a leaf's last failure, if it raised one.
@@ -289,8 +309,11 @@ impl Engine {
         match node.op {
             Op::Leaf(leaf) => self.tick_leaf(id, leaf, c, scope),
             Op::Sequence | Op::Fallback => {
-                let (keep_going, stop) =
-                    if node.op == Op::Sequence { (Status::Success, Status::Failure) } else { (Status::Failure, Status::Success) };
+                let (keep_going, stop) = if node.op == Op::Sequence {
+                    (Status::Success, Status::Failure)
+                } else {
+                    (Status::Failure, Status::Success)
+                };
                 if !self.state[i].running {
                     self.state[i].running = true;
                     self.state[i].cursor = 0;
@@ -313,7 +336,11 @@ impl Engine {
                 keep_going
             }
             Op::ReactiveSequence | Op::ReactiveFallback => {
-                let stop = if node.op == Op::ReactiveSequence { Status::Failure } else { Status::Success };
+                let stop = if node.op == Op::ReactiveSequence {
+                    Status::Failure
+                } else {
+                    Status::Success
+                };
                 self.state[i].running = true;
                 for k in 0..node.len {
                     let s = self.tick_node(self.child(id, k), c, scope);
@@ -329,7 +356,11 @@ impl Engine {
                     }
                 }
                 self.state[i].running = false;
-                if stop == Status::Failure { Status::Success } else { Status::Failure }
+                if stop == Status::Failure {
+                    Status::Success
+                } else {
+                    Status::Failure
+                }
             }
             Op::Parallel(policy) => self.tick_parallel(id, policy, c, scope),
             Op::Invert | Op::ForceSuccess | Op::ForceFailure => {
@@ -453,7 +484,13 @@ impl Engine {
         }
     }
 
-    fn tick_parallel(&mut self, id: u32, policy: ParallelPolicy, c: &mut Cycle<'_>, scope: f64) -> Status {
+    fn tick_parallel(
+        &mut self,
+        id: u32,
+        policy: ParallelPolicy,
+        c: &mut Cycle<'_>,
+        scope: f64,
+    ) -> Status {
         let node = self.nodes[id as usize];
         let i = id as usize;
         let base = node.first as usize;
@@ -518,7 +555,11 @@ impl Engine {
         let result: Result<Status, NodeError> = match &mut slot.node {
             LeafNode::Skill(skill) => {
                 let started = if first {
-                    self.transitions.push(Transition { leaf, kind: TransitionKind::Started, t: c.t });
+                    self.transitions.push(Transition {
+                        leaf,
+                        kind: TransitionKind::Started,
+                        t: c.t,
+                    });
                     skill.start(&mut ctx)
                 } else {
                     Ok(())
@@ -529,7 +570,9 @@ impl Engine {
                 let started = if first { cond.start(&mut ctx) } else { Ok(()) };
                 started.and_then(|()| cond.check(&mut ctx)).map(status_of)
             }
-            LeafNode::Compare { key, op, value } => Ok(status_of(compare(ctx.blackboard.get(*key), *op, value))),
+            LeafNode::Compare { key, op, value } => {
+                Ok(status_of(compare(ctx.blackboard.get(*key), *op, value)))
+            }
             LeafNode::Set { key, value } => ctx
                 .blackboard
                 .set(*key, value.clone())
@@ -544,7 +587,11 @@ impl Engine {
             Ok(s) => {
                 self.state[id as usize].running = false;
                 if matches!(slot.node, LeafNode::Skill(_)) {
-                    let kind = if s == Status::Success { TransitionKind::Succeeded } else { TransitionKind::Failed };
+                    let kind = if s == Status::Success {
+                        TransitionKind::Succeeded
+                    } else {
+                        TransitionKind::Failed
+                    };
                     self.transitions.push(Transition { leaf, kind, t: c.t });
                 }
                 s
@@ -555,7 +602,11 @@ impl Engine {
                 if let LeafNode::Skill(skill) = &slot.node {
                     hold_arms(skill.arms(), c.obs, c.commands);
                 }
-                self.transitions.push(Transition { leaf, kind: TransitionKind::Error, t: c.t });
+                self.transitions.push(Transition {
+                    leaf,
+                    kind: TransitionKind::Error,
+                    t: c.t,
+                });
                 Status::Failure
             }
         }
@@ -581,7 +632,11 @@ impl Engine {
                 skill.halt(&mut ctx);
                 hold_arms(skill.arms(), c.obs, c.commands);
                 self.halts += 1;
-                self.transitions.push(Transition { leaf, kind: TransitionKind::Halted, t: c.t });
+                self.transitions.push(Transition {
+                    leaf,
+                    kind: TransitionKind::Halted,
+                    t: c.t,
+                });
             }
             return;
         }
@@ -645,8 +700,12 @@ pub fn leaf_labels(leaves: &[LeafPlan]) -> Vec<String> {
     leaves
         .iter()
         .map(|l| match &l.kind {
-            LeafPlanKind::Registered { entry, .. } => crate::registry::short_name(entry).to_string(),
-            LeafPlanKind::Compare { key, op, value } => format!("{key} {} {}", op.name(), value.to_ron()),
+            LeafPlanKind::Registered { entry, .. } => {
+                crate::registry::short_name(entry).to_string()
+            }
+            LeafPlanKind::Compare { key, op, value } => {
+                format!("{key} {} {}", op.name(), value.to_ron())
+            }
             LeafPlanKind::Set { key, value } => format!("Set {key} = {}", value.to_ron()),
         })
         .collect()

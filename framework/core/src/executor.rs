@@ -20,7 +20,9 @@ use crate::recorder::Recorder;
 use crate::safety::{Envelope, SafetyLimits, SafetyStop};
 use crate::summary::SliceRecord;
 use serde::Serialize;
-use sous_api::{ArmCommand, ArmCommands, Backend, Blackboard, GroundTruth, MonitorContext, Observation, Status};
+use sous_api::{
+    ArmCommand, ArmCommands, Backend, Blackboard, GroundTruth, MonitorContext, Observation, Status,
+};
 
 /// How a run ended.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -72,7 +74,10 @@ pub struct RunOptions {
 
 impl Default for RunOptions {
     fn default() -> Self {
-        RunOptions { max_time: 600.0, safety: SafetyLimits::default() }
+        RunOptions {
+            max_time: 600.0,
+            safety: SafetyLimits::default(),
+        }
     }
 }
 
@@ -137,16 +142,26 @@ pub struct Executor<'o, B: Backend> {
 
 impl<B: Backend> std::fmt::Debug for Executor<'_, B> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Executor").field("cycles", &self.report.cycles).field("finished", &self.finished).finish()
+        f.debug_struct("Executor")
+            .field("cycles", &self.report.cycles)
+            .field("finished", &self.finished)
+            .finish()
     }
 }
 
 impl<'o, B: Backend> Executor<'o, B> {
     /// Prepares a run: reads the first observation and commands every arm to hold where it is.
-    pub fn new(mut backend: B, tree: BuiltTree, leaf_paths: Vec<String>, options: RunOptions) -> Result<Self, String> {
+    pub fn new(
+        mut backend: B,
+        tree: BuiltTree,
+        leaf_paths: Vec<String>,
+        options: RunOptions,
+    ) -> Result<Self, String> {
         options.safety.validate()?;
         let mut obs = Observation::default();
-        backend.observe(&mut obs).map_err(|e| format!("cannot read the robot before starting: {e}"))?;
+        backend
+            .observe(&mut obs)
+            .map_err(|e| format!("cannot read the robot before starting: {e}"))?;
         let holds: Vec<ArmCommand> = obs.arms.iter().map(|a| ArmCommand::hold(a.pose)).collect();
         let info = backend.info().clone();
         let t_start = backend.now();
@@ -270,10 +285,19 @@ impl<'o, B: Backend> Executor<'o, B> {
             self.poll_slices(t);
         }
         if let Some(rec) = &mut self.recorder {
-            rec.cycle(t, &self.obs, self.commands.as_slice(), status, &mut self.tree.blackboard, &self.tree.engine);
+            rec.cycle(
+                t,
+                &self.obs,
+                self.commands.as_slice(),
+                status,
+                &mut self.tree.blackboard,
+                &self.tree.engine,
+            );
         }
         let end = match status {
-            Status::Running if self.backend.now() - self.t_start >= self.options.max_time => Some(RunStatus::TimeLimit),
+            Status::Running if self.backend.now() - self.t_start >= self.options.max_time => {
+                Some(RunStatus::TimeLimit)
+            }
             Status::Running => None,
             Status::Success => Some(RunStatus::Success),
             Status::Failure => Some(RunStatus::Failure),
@@ -306,10 +330,20 @@ impl<'o, B: Backend> Executor<'o, B> {
 
     fn update_monitors(&mut self, t: f64) -> Result<(), String> {
         let obs = &self.obs;
-        for (slot, next) in self.tree.monitors.iter_mut().zip(self.next_update.iter_mut()) {
+        for (slot, next) in self
+            .tree
+            .monitors
+            .iter_mut()
+            .zip(self.next_update.iter_mut())
+        {
             slot.monitor.observe(obs);
             if t + 1e-9 >= *next {
-                let mut ctx = MonitorContext { t, obs, blackboard: &mut self.tree.blackboard, source: slot.source };
+                let mut ctx = MonitorContext {
+                    t,
+                    obs,
+                    blackboard: &mut self.tree.blackboard,
+                    source: slot.source,
+                };
                 run_monitor(slot, &mut ctx)?;
                 *next += slot.period;
             }
@@ -320,10 +354,17 @@ impl<'o, B: Backend> Executor<'o, B> {
     fn report_events(&mut self) {
         let bb = &self.tree.blackboard;
         for e in &bb.events()[self.events_seen..] {
-            let rec =
-                EventRecord { t: e.t, kind: bb.event_name(e.kind).to_string(), source: bb.source_name(e.source).to_string() };
+            let rec = EventRecord {
+                t: e.t,
+                kind: bb.event_name(e.kind).to_string(),
+                source: bb.source_name(e.source).to_string(),
+            };
             if let Some(obs) = &mut self.observer {
-                obs(&Progress::Event { t: rec.t, kind: &rec.kind, source: &rec.source });
+                obs(&Progress::Event {
+                    t: rec.t,
+                    kind: &rec.kind,
+                    source: &rec.source,
+                });
             }
             if let Some(r) = &mut self.recorder {
                 r.event(&rec);
@@ -335,20 +376,41 @@ impl<'o, B: Backend> Executor<'o, B> {
 
     fn report_transitions(&mut self) {
         for tr in self.tree.engine.transitions() {
-            let path = self.leaf_paths.get(tr.leaf as usize).map(String::as_str).unwrap_or("?");
+            let path = self
+                .leaf_paths
+                .get(tr.leaf as usize)
+                .map(String::as_str)
+                .unwrap_or("?");
             let error = self.tree.engine.leaf_error(tr.leaf as usize);
+            tracing::debug!(t = tr.t, leaf = tr.leaf, path, kind = ?tr.kind, "leaf transition");
             if tr.kind == TransitionKind::Error {
-                self.report.errors.push((path.to_string(), error.unwrap_or("").to_string()));
+                self.report
+                    .errors
+                    .push((path.to_string(), error.unwrap_or("").to_string()));
             }
             if let Some(obs) = &mut self.observer {
-                obs(&Progress::Leaf { transition: *tr, path, error: if tr.kind == TransitionKind::Error { error } else { None } });
+                obs(&Progress::Leaf {
+                    transition: *tr,
+                    path,
+                    error: if tr.kind == TransitionKind::Error {
+                        error
+                    } else {
+                        None
+                    },
+                });
             }
         }
     }
 
     fn halt_everything(&mut self, t: f64) {
         let dt = self.backend.info().control_period;
-        let mut cycle = Cycle { t, dt, obs: &self.obs, blackboard: &mut self.tree.blackboard, commands: &mut self.commands };
+        let mut cycle = Cycle {
+            t,
+            dt,
+            obs: &self.obs,
+            blackboard: &mut self.tree.blackboard,
+            commands: &mut self.commands,
+        };
         self.tree.engine.halt_all(&mut cycle);
         self.report_transitions();
     }
@@ -357,12 +419,18 @@ impl<'o, B: Backend> Executor<'o, B> {
         self.tree.engine.clear_transitions();
         self.halt_everything(t);
         // Hold every arm where it is, whatever the tree commanded.
-        let holds: Vec<ArmCommand> = self.obs.arms.iter().map(|a| ArmCommand::hold(a.pose)).collect();
+        let holds: Vec<ArmCommand> = self
+            .obs
+            .arms
+            .iter()
+            .map(|a| ArmCommand::hold(a.pose))
+            .collect();
         self.commands = ArmCommands::new(holds);
         if self.commands.as_slice().iter().all(ArmCommand::is_valid) {
             // The backend may have failed; a hold that cannot be sent leaves the robot's own stop in force.
             let _ = self.backend.step(self.commands.as_slice());
         }
+        tracing::warn!(t, %reason, "safety stop");
         let stop = SafetyStop { t, reason };
         if let Some(obs) = &mut self.observer {
             obs(&Progress::Safety(&stop));
@@ -398,5 +466,7 @@ impl<'o, B: Backend> Executor<'o, B> {
 }
 
 fn run_monitor(slot: &mut MonitorSlot, ctx: &mut MonitorContext<'_>) -> Result<(), String> {
-    slot.monitor.update(ctx).map_err(|e| format!("monitor `{}` failed: {e}", slot.name))
+    slot.monitor
+        .update(ctx)
+        .map_err(|e| format!("monitor `{}` failed: {e}", slot.name))
 }

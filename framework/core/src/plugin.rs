@@ -6,17 +6,20 @@
 //! major version, a minor version and sizes at least the host's. Libraries are never unloaded: the
 //! function pointers the registry keeps stay valid for the life of the process.
 
-#![allow(unsafe_code, reason = "loading a library and calling its C ABI; every unsafe block states its invariant")]
+#![allow(
+    unsafe_code,
+    reason = "loading a library and calling its C ABI; every unsafe block states its invariant"
+)]
 
 use crate::registry::{Origin, PackageInfo, Registry};
 use sous_api::{
-    BuildContext, BuildError, Condition, EventKind, Factory, Monitor, MonitorContext, NodeError, NodeKind, NodeSpec,
-    Observation, ParamSpec, RegisterError, Skill, Status, TickContext,
+    BuildContext, BuildError, Condition, EventKind, Factory, Monitor, MonitorContext, NodeError,
+    NodeKind, NodeSpec, Observation, ParamSpec, RegisterError, Skill, Status, TickContext,
 };
 use sous_plugin_sdk::{
-    ABI_MAGIC, ABI_MAJOR, ABI_MINOR, ArmsFn, CallFn, ENTRY_SYMBOL, EntryFn, KIND_CONDITION, KIND_MONITOR, KIND_SKILL,
-    MAX_ARMS, NodeTable, PluginTable, RC_OK, RC_PANIC, STATUS_RUNNING, STATUS_SUCCESS, TickInput, TickOutput,
-    command_from_pod, command_to_pod, fill_arm_pod,
+    ABI_MAGIC, ABI_MAJOR, ABI_MINOR, ArmsFn, CallFn, ENTRY_SYMBOL, EntryFn, KIND_CONDITION,
+    KIND_MONITOR, KIND_SKILL, MAX_ARMS, NodeTable, PluginTable, RC_OK, RC_PANIC, STATUS_RUNNING,
+    STATUS_SUCCESS, TickInput, TickOutput, command_from_pod, command_to_pod, fill_arm_pod,
 };
 use std::ffi::{CStr, c_char, c_void};
 use std::path::{Path, PathBuf};
@@ -99,22 +102,32 @@ fn cstr(p: *const c_char) -> Option<String> {
 pub fn load_plugin(path: &Path, registry: &mut Registry) -> Result<LoadedPlugin, PluginError> {
     let path_buf = path.to_path_buf();
     if let Err(e) = std::fs::metadata(path) {
-        return Err(PluginError::Missing { path: path_buf, reason: e.to_string() });
+        return Err(PluginError::Missing {
+            path: path_buf,
+            reason: e.to_string(),
+        });
     }
     // SAFETY: loading a library runs its initialisers; a sous plugin is trusted code the user named on
     // the command line, as with any native plugin system. The library is never unloaded (leaked below),
     // so no pointer into it can dangle.
-    let lib = unsafe { libloading::Library::new(path) }
-        .map_err(|e| PluginError::NotALibrary { path: path_buf.clone(), reason: e.to_string() })?;
+    let lib = unsafe { libloading::Library::new(path) }.map_err(|e| PluginError::NotALibrary {
+        path: path_buf.clone(),
+        reason: e.to_string(),
+    })?;
     let lib: &'static libloading::Library = Box::leak(Box::new(lib));
     // SAFETY: the symbol's type is the plugin ABI's entry type; a library that exports the name with
     // another type breaks the plugin contract.
     let entry: libloading::Symbol<'static, EntryFn> = unsafe { lib.get(ENTRY_SYMBOL.as_bytes()) }
-        .map_err(|_| PluginError::MissingEntry { path: path_buf.clone() })?;
+        .map_err(|_| PluginError::MissingEntry {
+        path: path_buf.clone(),
+    })?;
     // SAFETY: calling the entry function is the first call into the plugin; it takes two integers.
     let table_ptr = unsafe { entry(ABI_MAJOR, ABI_MINOR) };
     if table_ptr.is_null() {
-        return Err(PluginError::Malformed { path: path_buf, reason: "the entry function returned no table".into() });
+        return Err(PluginError::Malformed {
+            path: path_buf,
+            reason: "the entry function returned no table".into(),
+        });
     }
     // Read the fixed header first: magic and versions decide whether the rest may be read at all.
     // SAFETY: every version of the table starts with magic (u64), major (u16), minor (u16), size (u32).
@@ -128,18 +141,26 @@ pub fn load_plugin(path: &Path, registry: &mut Registry) -> Result<LoadedPlugin,
         )
     };
     if magic != ABI_MAGIC {
-        return Err(PluginError::AbiMismatch { path: path_buf, reason: format!("bad magic {magic:#018x}") });
+        return Err(PluginError::AbiMismatch {
+            path: path_buf,
+            reason: format!("bad magic {magic:#018x}"),
+        });
     }
     if major != ABI_MAJOR {
         return Err(PluginError::AbiMismatch {
             path: path_buf,
-            reason: format!("the plugin was built for sous plugin ABI {major}.{minor}, this sous speaks {ABI_MAJOR}.{ABI_MINOR}; rebuild the plugin against this sous"),
+            reason: format!(
+                "the plugin was built for sous plugin ABI {major}.{minor}, this sous speaks {ABI_MAJOR}.{ABI_MINOR}; rebuild the plugin against this sous"
+            ),
         });
     }
     if (size as usize) < std::mem::size_of::<PluginTable>() {
         return Err(PluginError::AbiMismatch {
             path: path_buf,
-            reason: format!("its table is {size} bytes, smaller than the {} this sous needs", std::mem::size_of::<PluginTable>()),
+            reason: format!(
+                "its table is {size} bytes, smaller than the {} this sous needs",
+                std::mem::size_of::<PluginTable>()
+            ),
         });
     }
     // SAFETY: magic, major version and size match, so the table has this layout and lives forever.
@@ -147,7 +168,10 @@ pub fn load_plugin(path: &Path, registry: &mut Registry) -> Result<LoadedPlugin,
     let name = cstr(table.name).unwrap_or_default();
     let version = cstr(table.version).unwrap_or_default();
     if name.is_empty() {
-        return Err(PluginError::Malformed { path: path_buf, reason: "the plugin has no name".into() });
+        return Err(PluginError::Malformed {
+            path: path_buf,
+            reason: "the plugin has no name".into(),
+        });
     }
     let nodes: &'static [NodeTable] = if table.node_count == 0 || table.nodes.is_null() {
         &[]
@@ -155,37 +179,70 @@ pub fn load_plugin(path: &Path, registry: &mut Registry) -> Result<LoadedPlugin,
         // SAFETY: the plugin contract: `nodes` points to `node_count` tables that live forever.
         unsafe { std::slice::from_raw_parts(table.nodes, table.node_count as usize) }
     };
-    let origin = Origin::Plugin { package: name.clone(), path: path_buf.clone() };
+    let origin = Origin::Plugin {
+        package: name.clone(),
+        path: path_buf.clone(),
+    };
     let mut specs = Vec::new();
     for node in nodes {
         if (node.struct_size as usize) < std::mem::size_of::<NodeTable>() {
-            return Err(PluginError::AbiMismatch { path: path_buf, reason: format!("a node table is {} bytes", node.struct_size) });
+            return Err(PluginError::AbiMismatch {
+                path: path_buf,
+                reason: format!("a node table is {} bytes", node.struct_size),
+            });
         }
         let node_name = cstr(node.name).unwrap_or_default();
         let kind = match node.kind {
             KIND_SKILL => NodeKind::Skill,
             KIND_CONDITION => NodeKind::Condition,
             KIND_MONITOR => NodeKind::Monitor,
-            k => return Err(PluginError::Malformed { path: path_buf, reason: format!("node `{node_name}` has unknown kind {k}") }),
+            k => {
+                return Err(PluginError::Malformed {
+                    path: path_buf,
+                    reason: format!("node `{node_name}` has unknown kind {k}"),
+                });
+            }
         };
         let params_text = cstr(node.params_ron).unwrap_or_else(|| "[]".into());
-        let params: Vec<ParamSpec> = ron::from_str(&params_text).map_err(|e| PluginError::Malformed {
-            path: path_buf.clone(),
-            reason: format!("node `{node_name}` has an unreadable parameter schema: {e}"),
-        })?;
-        let spec = NodeSpec { name: node_name.clone(), kind, summary: cstr(node.summary).unwrap_or_default(), params };
+        let params: Vec<ParamSpec> =
+            ron::from_str(&params_text).map_err(|e| PluginError::Malformed {
+                path: path_buf.clone(),
+                reason: format!("node `{node_name}` has an unreadable parameter schema: {e}"),
+            })?;
+        let spec = NodeSpec {
+            name: node_name.clone(),
+            kind,
+            summary: cstr(node.summary).unwrap_or_default(),
+            params,
+        };
         specs.push((spec, node));
     }
     let mut registered = Vec::new();
     registry
-        .add_package_info(PackageInfo { id: name.clone(), version: version.clone(), origin: origin.clone() })
-        .map_err(|source| PluginError::Register { path: path_buf.clone(), source })?;
+        .add_package_info(PackageInfo {
+            id: name.clone(),
+            version: version.clone(),
+            origin: origin.clone(),
+        })
+        .map_err(|source| PluginError::Register {
+            path: path_buf.clone(),
+            source,
+        })?;
     for (spec, node) in specs {
         let factory = factory_for(spec.kind, node, spec.name.clone());
         registered.push(spec.name.clone());
-        registry.insert(spec, factory, origin.clone()).map_err(|source| PluginError::Register { path: path_buf.clone(), source })?;
+        registry
+            .insert(spec, factory, origin.clone())
+            .map_err(|source| PluginError::Register {
+                path: path_buf.clone(),
+                source,
+            })?;
     }
-    Ok(LoadedPlugin { name, version, nodes: registered })
+    Ok(LoadedPlugin {
+        name,
+        version,
+        nodes: registered,
+    })
 }
 
 /// A node table of a loaded library.
@@ -214,7 +271,9 @@ fn factory_for(kind: NodeKind, table: &'static NodeTable, name: String) -> Facto
             Ok(Box::new(PluginSkill { h, arms }))
         })),
         NodeKind::Condition => Factory::Condition(Box::new(move |config, ctx| {
-            Ok(Box::new(PluginCondition { h: Handle::create(table.get(), &name, config, ctx)? }))
+            Ok(Box::new(PluginCondition {
+                h: Handle::create(table.get(), &name, config, ctx)?,
+            }))
         })),
         NodeKind::Monitor => Factory::Monitor(Box::new(move |config, ctx| {
             let h = Handle::create(table.get(), &name, config, ctx)?;
@@ -241,8 +300,18 @@ struct Handle {
 unsafe impl Send for Handle {}
 
 impl Handle {
-    fn create(table: &'static NodeTable, name: &str, config: &str, ctx: &mut BuildContext<'_>) -> Result<Handle, BuildError> {
-        let arms: Vec<String> = ctx.backend.arms.iter().map(|a| format!("{:?}", a.name)).collect();
+    fn create(
+        table: &'static NodeTable,
+        name: &str,
+        config: &str,
+        ctx: &mut BuildContext<'_>,
+    ) -> Result<Handle, BuildError> {
+        let arms: Vec<String> = ctx
+            .backend
+            .arms
+            .iter()
+            .map(|a| format!("{:?}", a.name))
+            .collect();
         let context = format!("(arms: [{}])", arms.join(", "));
         let mut inst: *mut c_void = std::ptr::null_mut();
         let mut err = vec![0u8; 1024];
@@ -262,7 +331,10 @@ impl Handle {
         };
         if rc != RC_OK || inst.is_null() {
             err.truncate(err_len.min(err.len()));
-            return Err(BuildError::new(format!("plugin node `{name}` refused its parameters: {}", String::from_utf8_lossy(&err))));
+            return Err(BuildError::new(format!(
+                "plugin node `{name}` refused its parameters: {}",
+                String::from_utf8_lossy(&err)
+            )));
         }
         Ok(Handle {
             table,
@@ -283,7 +355,14 @@ impl Handle {
         buf[..n.min(MAX_ARMS)].iter().map(|a| *a as usize).collect()
     }
 
-    fn load(&mut self, t: f64, dt: f64, scope: f64, obs: &Observation, commands: Option<&sous_api::ArmCommands>) {
+    fn load(
+        &mut self,
+        t: f64,
+        dt: f64,
+        scope: f64,
+        obs: &Observation,
+        commands: Option<&sous_api::ArmCommands>,
+    ) {
         let i = &mut self.input;
         i.t = t;
         i.dt = dt;
@@ -307,7 +386,10 @@ impl Handle {
     /// Calls one entry point; a panic poisons the instance and becomes an error.
     fn call(&mut self, f: CallFn) -> Result<(), NodeError> {
         if self.poisoned {
-            return Err(NodeError::new(format!("plugin node `{}` is disabled after a panic", self.name)));
+            return Err(NodeError::new(format!(
+                "plugin node `{}` is disabled after a panic",
+                self.name
+            )));
         }
         // SAFETY: `inst` is live; input and output are this handle's own boxed buffers; the audio
         // pointer in `input` points into the observation, which outlives the call.
@@ -326,11 +408,19 @@ impl Handle {
             self.poisoned = true;
             return Err(NodeError::new(format!("plugin node `{}` {msg}", self.name)));
         }
-        Err(NodeError::new(format!("plugin node `{}`: {msg}", self.name)))
+        Err(NodeError::new(format!(
+            "plugin node `{}`: {msg}",
+            self.name
+        )))
     }
 
     /// Applies the commands and events a call returned.
-    fn apply(&mut self, blackboard: &mut sous_api::Blackboard, commands: Option<&mut sous_api::ArmCommands>, source: u32) {
+    fn apply(
+        &mut self,
+        blackboard: &mut sous_api::Blackboard,
+        commands: Option<&mut sous_api::ArmCommands>,
+        source: u32,
+    ) {
         if let Some(cmds) = commands {
             for arm in 0..MAX_ARMS {
                 if self.output.command_mask & (1 << arm) != 0 {
@@ -377,7 +467,8 @@ struct PluginSkill {
 
 impl PluginSkill {
     fn run(&mut self, f: CallFn, ctx: &mut TickContext<'_>) -> Result<Status, NodeError> {
-        self.h.load(ctx.t, ctx.dt, ctx.scope_start, ctx.obs, Some(ctx.commands));
+        self.h
+            .load(ctx.t, ctx.dt, ctx.scope_start, ctx.obs, Some(ctx.commands));
         self.h.call(f)?;
         self.h.apply(ctx.blackboard, Some(ctx.commands), u32::MAX);
         Ok(status_of(self.h.output.status))
@@ -412,7 +503,8 @@ struct PluginCondition {
 
 impl Condition for PluginCondition {
     fn start(&mut self, ctx: &mut TickContext<'_>) -> Result<(), NodeError> {
-        self.h.load(ctx.t, ctx.dt, ctx.scope_start, ctx.obs, Some(ctx.commands));
+        self.h
+            .load(ctx.t, ctx.dt, ctx.scope_start, ctx.obs, Some(ctx.commands));
         let f = self.h.table.start;
         self.h.call(f)?;
         self.h.apply(ctx.blackboard, None, u32::MAX);
@@ -420,7 +512,8 @@ impl Condition for PluginCondition {
     }
 
     fn check(&mut self, ctx: &mut TickContext<'_>) -> Result<bool, NodeError> {
-        self.h.load(ctx.t, ctx.dt, ctx.scope_start, ctx.obs, Some(ctx.commands));
+        self.h
+            .load(ctx.t, ctx.dt, ctx.scope_start, ctx.obs, Some(ctx.commands));
         let f = self.h.table.tick;
         self.h.call(f)?;
         self.h.apply(ctx.blackboard, None, u32::MAX);

@@ -63,7 +63,9 @@ pub struct Recorder {
 
 impl std::fmt::Debug for Recorder {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Recorder").field("sequence", &self.sequence).finish()
+        f.debug_struct("Recorder")
+            .field("sequence", &self.sequence)
+            .finish()
     }
 }
 
@@ -72,10 +74,20 @@ const OBJECT_SCHEMA: &str = r#"{"type":"object"}"#;
 impl Recorder {
     /// Creates the file and its channels.
     pub fn create(path: &Path, leaf_paths: Vec<String>) -> Result<Recorder, RecordError> {
-        let file = File::create(path).map_err(|source| RecordError::Io { path: path.display().to_string(), source })?;
-        let mut writer = mcap::WriteOptions::new().profile("").library("sous").create(BufWriter::new(file))?;
+        let file = File::create(path).map_err(|source| RecordError::Io {
+            path: path.display().to_string(),
+            source,
+        })?;
+        let mut writer = mcap::WriteOptions::new()
+            .profile("")
+            .library("sous")
+            .create(BufWriter::new(file))?;
         let mut channel = |topic: &str, schema: &str| -> Result<u16, RecordError> {
-            let id = writer.add_schema(topic.trim_start_matches('/'), "jsonschema", schema.as_bytes())?;
+            let id = writer.add_schema(
+                topic.trim_start_matches('/'),
+                "jsonschema",
+                schema.as_bytes(),
+            )?;
             Ok(writer.add_channel(id, topic, "json", &BTreeMap::new())?)
         };
         let channels = Channels {
@@ -87,7 +99,15 @@ impl Recorder {
             events: channel("/sous/events", OBJECT_SCHEMA)?,
             safety: channel("/sous/safety", OBJECT_SCHEMA)?,
         };
-        Ok(Recorder { writer, channels, sequence: 0, leaf_paths, changed: Vec::new(), last_t: 0.0, failed: None })
+        Ok(Recorder {
+            writer,
+            channels,
+            sequence: 0,
+            leaf_paths,
+            changed: Vec::new(),
+            last_t: 0.0,
+            failed: None,
+        })
     }
 
     fn write(&mut self, channel: u16, t: f64, value: &impl Serialize) {
@@ -103,7 +123,12 @@ impl Recorder {
             }
         };
         self.sequence = self.sequence.wrapping_add(1);
-        let header = mcap::records::MessageHeader { channel_id: channel, sequence: self.sequence, log_time: ns, publish_time: ns };
+        let header = mcap::records::MessageHeader {
+            channel_id: channel,
+            sequence: self.sequence,
+            log_time: ns,
+            publish_time: ns,
+        };
         if let Err(e) = self.writer.write_to_known_channel(&header, &data) {
             self.failed = Some(e.to_string());
         }
@@ -191,7 +216,10 @@ impl Recorder {
     /// Writes the summary section and closes the file.
     pub fn finish(mut self) -> Result<(), RecordError> {
         if let Some(e) = self.failed.take() {
-            return Err(RecordError::Io { path: "recording".into(), source: std::io::Error::other(e) });
+            return Err(RecordError::Io {
+                path: "recording".into(),
+                source: std::io::Error::other(e),
+            });
         }
         self.writer.finish()?;
         Ok(())

@@ -40,7 +40,9 @@ impl fmt::Display for Origin {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Origin::Builtin { package } => write!(f, "built-in package `{package}`"),
-            Origin::Plugin { package, path } => write!(f, "plugin `{package}` ({})", path.display()),
+            Origin::Plugin { package, path } => {
+                write!(f, "plugin `{package}` ({})", path.display())
+            }
         }
     }
 }
@@ -98,14 +100,23 @@ impl Registry {
     pub fn with_core() -> Self {
         let mut r = Self::new();
         // The core package's names are fixed literals, checked by the registry invariant test.
-        if let Err(err) = r.add_package(&crate::builtin::CorePackage, Origin::Builtin { package: "sous.core".into() }) {
+        if let Err(err) = r.add_package(
+            &crate::builtin::CorePackage,
+            Origin::Builtin {
+                package: "sous.core".into(),
+            },
+        ) {
             tracing::error!("core package failed to register: {err}");
         }
         r
     }
 
     /// Registers every node kind of a package, recording `origin` for each.
-    pub fn add_package(&mut self, package: &dyn Package, origin: Origin) -> Result<(), RegisterError> {
+    pub fn add_package(
+        &mut self,
+        package: &dyn Package,
+        origin: Origin,
+    ) -> Result<(), RegisterError> {
         if let Some(existing) = self.packages.iter().find(|p| p.id == package.id()) {
             return Err(RegisterError::Duplicate {
                 name: package.id().to_string(),
@@ -117,12 +128,21 @@ impl Registry {
         let result = package.register(self);
         self.registering = None;
         result?;
-        self.packages.push(PackageInfo { id: package.id().into(), version: package.version().into(), origin });
+        self.packages.push(PackageInfo {
+            id: package.id().into(),
+            version: package.version().into(),
+            origin,
+        });
         Ok(())
     }
 
     /// Registers one entry with an explicit origin (plugins use this).
-    pub fn insert(&mut self, spec: NodeSpec, factory: Factory, origin: Origin) -> Result<(), RegisterError> {
+    pub fn insert(
+        &mut self,
+        spec: NodeSpec,
+        factory: Factory,
+        origin: Origin,
+    ) -> Result<(), RegisterError> {
         validate_name(&spec.name)?;
         if factory.kind() != spec.kind {
             return Err(RegisterError::KindMismatch {
@@ -139,7 +159,11 @@ impl Registry {
             });
         }
         self.by_name.insert(spec.name.clone(), self.entries.len());
-        self.entries.push(Entry { spec, factory, origin });
+        self.entries.push(Entry {
+            spec,
+            factory,
+            origin,
+        });
         Ok(())
     }
 
@@ -176,25 +200,85 @@ impl Registry {
         if let Some(&i) = self.by_name.get(name) {
             return Ok(&self.entries[i]);
         }
-        let matches: Vec<&Entry> = self.entries.iter().filter(|e| short_name(&e.spec.name) == name).collect();
+        let matches: Vec<&Entry> = self
+            .entries
+            .iter()
+            .filter(|e| short_name(&e.spec.name) == name)
+            .collect();
         match matches.as_slice() {
             [one] => Ok(one),
             [] => {
-                let candidates = self.entries.iter().flat_map(|e| [e.spec.name.as_str(), short_name(&e.spec.name)]);
-                Err(LookupError::NotFound { hint: did_you_mean(name, candidates) })
+                let candidates = self
+                    .entries
+                    .iter()
+                    .flat_map(|e| [e.spec.name.as_str(), short_name(&e.spec.name)]);
+                Err(LookupError::NotFound {
+                    hint: did_you_mean(name, candidates),
+                })
             }
-            many => Err(LookupError::Ambiguous(many.iter().map(|e| e.spec.name.clone()).collect())),
+            many => Err(LookupError::Ambiguous(
+                many.iter().map(|e| e.spec.name.clone()).collect(),
+            )),
         }
     }
 
     /// The names of every entry of `kind`.
     pub fn names_of(&self, kind: NodeKind) -> Vec<&str> {
-        self.entries.iter().filter(|e| e.spec.kind == kind).map(|e| e.spec.name.as_str()).collect()
+        self.entries
+            .iter()
+            .filter(|e| e.spec.kind == kind)
+            .map(|e| e.spec.name.as_str())
+            .collect()
+    }
+
+    /// Problems with the entries themselves: an empty summary or parameter doc, a default that does not
+    /// satisfy its own parameter type, two parameters with one name. Plugin authors run this through
+    /// `sous nodes --check`.
+    pub fn check_entries(&self) -> Vec<String> {
+        let mut problems = Vec::new();
+        for e in &self.entries {
+            let name = &e.spec.name;
+            if e.spec.summary.trim().is_empty() {
+                problems.push(format!("`{name}` has no summary"));
+            }
+            for (i, p) in e.spec.params.iter().enumerate() {
+                if p.doc.trim().is_empty() {
+                    problems.push(format!(
+                        "parameter `{}` of `{name}` has no documentation",
+                        p.name
+                    ));
+                }
+                if e.spec.params[..i].iter().any(|q| q.name == p.name) {
+                    problems.push(format!(
+                        "parameter `{}` of `{name}` is declared twice",
+                        p.name
+                    ));
+                }
+                if let Some(d) = &p.default {
+                    let ok = match p.ty {
+                        // An arm default names an arm of some robot; only its form can be checked.
+                        sous_api::ParamType::Arm => matches!(d, sous_api::Literal::Text(_)),
+                        _ => crate::tree::params::coerce(d.clone(), &p.ty, None).is_ok(),
+                    };
+                    if !ok {
+                        problems.push(format!(
+                            "the default {} of parameter `{}` of `{name}` is not {}",
+                            d.to_ron(),
+                            p.name,
+                            p.ty.describe()
+                        ));
+                    }
+                }
+            }
+        }
+        problems
     }
 
     /// Markdown documentation of every entry, generated from the schemas.
     pub fn markdown(&self) -> String {
-        let mut out = String::from("# sous node kinds\n\nGenerated by `sous nodes --markdown` from the registry.\n");
+        let mut out = String::from(
+            "# sous node kinds\n\nGenerated by `sous nodes --markdown` from the registry.\n",
+        );
         for e in &self.entries {
             out.push_str(&format!(
                 "\n## `{}` ({})\n\n{}\n\nFrom {}.\n",
@@ -214,7 +298,13 @@ impl Registry {
                     (None, true) => "optional".into(),
                     (None, false) => "required".into(),
                 };
-                out.push_str(&format!("| `{}` | {} | {} | {} |\n", p.name, p.ty.describe(), default, p.doc));
+                out.push_str(&format!(
+                    "| `{}` | {} | {} | {} |\n",
+                    p.name,
+                    p.ty.describe(),
+                    default,
+                    p.doc
+                ));
             }
         }
         out
@@ -223,7 +313,9 @@ impl Registry {
 
 impl Registrar for Registry {
     fn register(&mut self, spec: NodeSpec, factory: Factory) -> Result<(), RegisterError> {
-        let origin = self.registering.clone().unwrap_or(Origin::Builtin { package: "unknown".into() });
+        let origin = self.registering.clone().unwrap_or(Origin::Builtin {
+            package: "unknown".into(),
+        });
         self.insert(spec, factory, origin)
     }
 }
@@ -237,13 +329,21 @@ pub fn short_name(name: &str) -> &str {
 /// lower-case letters, digits and underscores.
 pub fn validate_name(name: &str) -> Result<(), RegisterError> {
     let mut parts = name.split('.');
-    let first_ok = parts.next().is_some_and(|p| !p.is_empty() && p.chars().all(|c| c.is_ascii_lowercase()));
+    let first_ok = parts
+        .next()
+        .is_some_and(|p| !p.is_empty() && p.chars().all(|c| c.is_ascii_lowercase()));
     let rest: Vec<&str> = parts.collect();
     let rest_ok = !rest.is_empty()
         && rest.iter().all(|p| {
-            !p.is_empty() && p.chars().all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_')
+            !p.is_empty()
+                && p.chars()
+                    .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_')
         });
-    if first_ok && rest_ok { Ok(()) } else { Err(RegisterError::BadName(name.to_string())) }
+    if first_ok && rest_ok {
+        Ok(())
+    } else {
+        Err(RegisterError::BadName(name.to_string()))
+    }
 }
 
 #[cfg(test)]
@@ -259,7 +359,12 @@ mod tests {
     }
 
     fn spec(name: &str) -> NodeSpec {
-        NodeSpec { name: name.into(), kind: NodeKind::Condition, summary: "never true".into(), params: vec![] }
+        NodeSpec {
+            name: name.into(),
+            kind: NodeKind::Condition,
+            summary: "never true".into(),
+            params: vec![],
+        }
     }
 
     fn factory() -> Factory {
@@ -269,18 +374,38 @@ mod tests {
     #[test]
     fn a_duplicate_name_is_refused_naming_both_origins() {
         let mut r = Registry::new();
-        let a = Origin::Builtin { package: "test.a".into() };
-        let b = Origin::Plugin { package: "test.b".into(), path: "libb.so".into() };
-        r.insert(spec("test.never"), factory(), a).expect("first registration");
-        let err = r.insert(spec("test.never"), factory(), b).expect_err("duplicate");
-        let RegisterError::Duplicate { first, second, .. } = &err else { panic!("{err:?}") };
-        assert!(first.contains("test.a") && second.contains("libb.so"), "{err}");
+        let a = Origin::Builtin {
+            package: "test.a".into(),
+        };
+        let b = Origin::Plugin {
+            package: "test.b".into(),
+            path: "libb.so".into(),
+        };
+        r.insert(spec("test.never"), factory(), a)
+            .expect("first registration");
+        let err = r
+            .insert(spec("test.never"), factory(), b)
+            .expect_err("duplicate");
+        let RegisterError::Duplicate { first, second, .. } = &err else {
+            panic!("{err:?}")
+        };
+        assert!(
+            first.contains("test.a") && second.contains("libb.so"),
+            "{err}"
+        );
         assert_eq!(r.entries().len(), 1);
     }
 
     #[test]
     fn names_must_be_namespaced_lower_case() {
-        for bad in ["never", "Test.never", "test.", "test..x", "test.Never", ".x"] {
+        for bad in [
+            "never",
+            "Test.never",
+            "test.",
+            "test..x",
+            "test.Never",
+            ".x",
+        ] {
             assert!(validate_name(bad).is_err(), "{bad} accepted");
         }
         for good in ["test.never", "motion.move_until_contact", "a.b.c2"] {
@@ -291,13 +416,23 @@ mod tests {
     #[test]
     fn short_names_resolve_when_unique_and_suggest_otherwise() {
         let mut r = Registry::new();
-        let o = Origin::Builtin { package: "test".into() };
-        r.insert(spec("test.never"), factory(), o.clone()).expect("register");
-        r.insert(spec("other.never"), factory(), o.clone()).expect("register");
-        r.insert(spec("test.contact"), factory(), o).expect("register");
-        assert_eq!(r.lookup("contact").map(|e| e.spec.name.as_str()), Ok("test.contact"));
+        let o = Origin::Builtin {
+            package: "test".into(),
+        };
+        r.insert(spec("test.never"), factory(), o.clone())
+            .expect("register");
+        r.insert(spec("other.never"), factory(), o.clone())
+            .expect("register");
+        r.insert(spec("test.contact"), factory(), o)
+            .expect("register");
+        assert_eq!(
+            r.lookup("contact").map(|e| e.spec.name.as_str()),
+            Ok("test.contact")
+        );
         assert!(matches!(r.lookup("never"), Err(LookupError::Ambiguous(v)) if v.len() == 2));
-        let Err(LookupError::NotFound { hint }) = r.lookup("contcat") else { panic!("found") };
+        let Err(LookupError::NotFound { hint }) = r.lookup("contcat") else {
+            panic!("found")
+        };
         assert!(hint.is_some_and(|h| h.contains("contact")));
     }
 }

@@ -10,12 +10,19 @@
 use std::fmt;
 
 /// A position in a source text (1-based line and column, in characters).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Pos {
     /// Line, from 1.
     pub line: u32,
     /// Column, from 1.
     pub col: u32,
+}
+
+impl Default for Pos {
+    /// The start of a file, where problems of the file as a whole are reported.
+    fn default() -> Self {
+        Pos { line: 1, col: 1 }
+    }
 }
 
 impl fmt::Display for Pos {
@@ -114,7 +121,12 @@ pub struct SyntaxError {
 
 /// Parses one RON value (the whole text).
 pub fn parse(text: &str) -> Result<Node, SyntaxError> {
-    let mut p = Parser { chars: text.chars().collect(), i: 0, line: 1, col: 1 };
+    let mut p = Parser {
+        chars: text.chars().collect(),
+        i: 0,
+        line: 1,
+        col: 1,
+    };
     p.skip_ws()?;
     let node = p.value(0)?;
     p.skip_ws()?;
@@ -136,11 +148,17 @@ struct Parser {
 
 impl Parser {
     fn pos(&self) -> Pos {
-        Pos { line: self.line, col: self.col }
+        Pos {
+            line: self.line,
+            col: self.col,
+        }
     }
 
     fn err(&self, message: impl Into<String>) -> SyntaxError {
-        SyntaxError { pos: self.pos(), message: message.into() }
+        SyntaxError {
+            pos: self.pos(),
+            message: message.into(),
+        }
     }
 
     fn peek(&self) -> Option<char> {
@@ -237,7 +255,9 @@ impl Parser {
         let value = match self.peek() {
             None => return Err(self.err("expected a value, found the end of the file")),
             Some('"') => Ron::Str(self.string()?),
-            Some('r') if matches!(self.peek_at(1), Some('"') | Some('#')) => Ron::Str(self.raw_string()?),
+            Some('r') if matches!(self.peek_at(1), Some('"') | Some('#')) => {
+                Ron::Str(self.raw_string()?)
+            }
             Some('[') => {
                 self.bump();
                 let mut items = Vec::new();
@@ -254,7 +274,11 @@ impl Parser {
                             self.bump();
                         }
                         Some(']') => {}
-                        _ => return Err(self.err(format!("expected `,` or `]`, found {}", self.found()))),
+                        _ => {
+                            return Err(
+                                self.err(format!("expected `,` or `]`, found {}", self.found()))
+                            );
+                        }
                     }
                 }
                 Ron::List(items)
@@ -278,7 +302,11 @@ impl Parser {
                             self.bump();
                         }
                         Some('}') => {}
-                        _ => return Err(self.err(format!("expected `,` or `}}`, found {}", self.found()))),
+                        _ => {
+                            return Err(
+                                self.err(format!("expected `,` or `}}`, found {}", self.found()))
+                            );
+                        }
                     }
                 }
                 Ron::Map(entries)
@@ -290,13 +318,22 @@ impl Parser {
             Some(c) if c == '-' || c == '+' || c == '.' || c.is_ascii_digit() => self.number()?,
             Some(c) if c.is_alphabetic() || c == '_' => {
                 let ident = self.ident();
-                let ident_span = Span { start, end: self.pos() };
+                let ident_span = Span {
+                    start,
+                    end: self.pos(),
+                };
                 // A name directly followed by `(` (spaces allowed) opens a named tuple or struct.
                 let save = (self.i, self.line, self.col);
                 self.skip_ws()?;
                 if self.peek() == Some('(') {
                     let fields = self.fields(depth)?;
-                    Ron::Tuple { name: Some(Name { text: ident, span: ident_span }), fields }
+                    Ron::Tuple {
+                        name: Some(Name {
+                            text: ident,
+                            span: ident_span,
+                        }),
+                        fields,
+                    }
                 } else {
                     (self.i, self.line, self.col) = save;
                     match ident.as_str() {
@@ -310,7 +347,13 @@ impl Parser {
             }
             Some(c) => return Err(self.err(format!("expected a value, found `{c}`"))),
         };
-        Ok(Node { value, span: Span { start, end: self.pos() } })
+        Ok(Node {
+            value,
+            span: Span {
+                start,
+                end: self.pos(),
+            },
+        })
     }
 
     fn fields(&mut self, depth: usize) -> Result<Vec<Field>, SyntaxError> {
@@ -328,7 +371,10 @@ impl Parser {
             if self.peek().is_some_and(|c| c.is_alphabetic() || c == '_') {
                 let start = self.pos();
                 let ident = self.ident();
-                let span = Span { start, end: self.pos() };
+                let span = Span {
+                    start,
+                    end: self.pos(),
+                };
                 self.skip_ws()?;
                 if self.peek() == Some(':') && self.peek_at(1) != Some(':') {
                     self.bump();
@@ -383,9 +429,16 @@ impl Parser {
                 break;
             }
         }
-        let bad = || SyntaxError { pos: start, message: format!("`{s}` is not a number") };
+        let bad = || SyntaxError {
+            pos: start,
+            message: format!("`{s}` is not a number"),
+        };
         if s == "inf" || s == "-inf" || s == "+inf" {
-            return Ok(Ron::Float(if s.starts_with('-') { f64::NEG_INFINITY } else { f64::INFINITY }));
+            return Ok(Ron::Float(if s.starts_with('-') {
+                f64::NEG_INFINITY
+            } else {
+                f64::INFINITY
+            }));
         }
         let is_float = s.contains(['.', 'e', 'E']);
         if is_float {
@@ -402,7 +455,10 @@ impl Parser {
         loop {
             match self.bump() {
                 None => {
-                    return Err(SyntaxError { pos: start, message: "this string is never closed".into() });
+                    return Err(SyntaxError {
+                        pos: start,
+                        message: "this string is never closed".into(),
+                    });
                 }
                 Some('"') => return Ok(s),
                 Some('\\') => {
@@ -426,13 +482,20 @@ impl Parser {
                                 self.bump();
                             }
                             self.expect('}', "`}`")?;
-                            let c = u32::from_str_radix(&hex, 16).ok().and_then(char::from_u32).ok_or(
-                                SyntaxError { pos: esc_pos, message: format!("bad unicode escape `{hex}`") },
-                            )?;
+                            let c = u32::from_str_radix(&hex, 16)
+                                .ok()
+                                .and_then(char::from_u32)
+                                .ok_or(SyntaxError {
+                                    pos: esc_pos,
+                                    message: format!("bad unicode escape `{hex}`"),
+                                })?;
                             s.push(c);
                         }
                         _ => {
-                            return Err(SyntaxError { pos: esc_pos, message: "unknown escape in string".into() });
+                            return Err(SyntaxError {
+                                pos: esc_pos,
+                                message: "unknown escape in string".into(),
+                            });
                         }
                     }
                 }
@@ -450,12 +513,20 @@ impl Parser {
             self.bump();
         }
         if self.bump() != Some('"') {
-            return Err(SyntaxError { pos: start, message: "malformed raw string".into() });
+            return Err(SyntaxError {
+                pos: start,
+                message: "malformed raw string".into(),
+            });
         }
         let mut s = String::new();
         loop {
             match self.bump() {
-                None => return Err(SyntaxError { pos: start, message: "this string is never closed".into() }),
+                None => {
+                    return Err(SyntaxError {
+                        pos: start,
+                        message: "this string is never closed".into(),
+                    });
+                }
                 Some('"') if (0..hashes).all(|k| self.peek_at(k) == Some('#')) => {
                     for _ in 0..hashes {
                         self.bump();
@@ -476,21 +547,49 @@ mod tests {
     fn reads_named_tuples_structs_lists_and_maps_with_positions() {
         let text = "Tree(\n  params: {\"n\": 3},\n  root: Sequence([Skill(\"hold\", (arm: knife, v: -1.5e-2))]),\n)";
         let node = parse(text).expect("valid RON");
-        let Ron::Tuple { name: Some(name), fields } = &node.value else { panic!("expected Tree(...)") };
+        let Ron::Tuple {
+            name: Some(name),
+            fields,
+        } = &node.value
+        else {
+            panic!("expected Tree(...)")
+        };
         assert_eq!(name.text, "Tree");
         assert_eq!(fields.len(), 2);
-        let Field::Named(root_name, root) = &fields[1] else { panic!("expected root: …") };
+        let Field::Named(root_name, root) = &fields[1] else {
+            panic!("expected root: …")
+        };
         assert_eq!(root_name.text, "root");
         assert_eq!(root.span.start, Pos { line: 3, col: 9 });
-        let Ron::Tuple { fields: seq, .. } = &root.value else { panic!("Sequence") };
-        let Field::Positional(list) = &seq[0] else { panic!("list") };
-        let Ron::List(items) = &list.value else { panic!("list") };
-        let Ron::Tuple { fields: skill, .. } = &items[0].value else { panic!("Skill") };
-        let Field::Positional(params) = &skill[1] else { panic!("params") };
-        let Ron::Tuple { name: None, fields: p } = &params.value else { panic!("params tuple") };
-        let Field::Named(_, v) = &p[1] else { panic!("v") };
+        let Ron::Tuple { fields: seq, .. } = &root.value else {
+            panic!("Sequence")
+        };
+        let Field::Positional(list) = &seq[0] else {
+            panic!("list")
+        };
+        let Ron::List(items) = &list.value else {
+            panic!("list")
+        };
+        let Ron::Tuple { fields: skill, .. } = &items[0].value else {
+            panic!("Skill")
+        };
+        let Field::Positional(params) = &skill[1] else {
+            panic!("params")
+        };
+        let Ron::Tuple {
+            name: None,
+            fields: p,
+        } = &params.value
+        else {
+            panic!("params tuple")
+        };
+        let Field::Named(_, v) = &p[1] else {
+            panic!("v")
+        };
         assert_eq!(v.value, Ron::Float(-0.015));
-        let Field::Named(_, arm) = &p[0] else { panic!("arm") };
+        let Field::Named(_, arm) = &p[0] else {
+            panic!("arm")
+        };
         assert_eq!(arm.value, Ron::Ident("knife".into()));
     }
 
@@ -498,7 +597,11 @@ mod tests {
     fn syntax_errors_point_at_the_problem() {
         let err = parse("Sequence([\n  Wait(1.0)\n  Wait(2.0)])").expect_err("missing comma");
         assert_eq!(err.pos, Pos { line: 3, col: 3 });
-        assert!(err.message.contains("expected `,` or `]`"), "{}", err.message);
+        assert!(
+            err.message.contains("expected `,` or `]`"),
+            "{}",
+            err.message
+        );
         let err = parse("\"abc").expect_err("open string");
         assert_eq!(err.pos, Pos { line: 1, col: 1 });
         let err = parse("(a: 1.2.3)").expect_err("bad number");
@@ -513,11 +616,17 @@ mod tests {
             Ron::List(vec![
                 Node {
                     value: Ron::Str("x\"y".into()),
-                    span: Span { start: Pos { line: 1, col: 31 }, end: Pos { line: 1, col: 39 } }
+                    span: Span {
+                        start: Pos { line: 1, col: 31 },
+                        end: Pos { line: 1, col: 39 }
+                    }
                 },
                 Node {
                     value: Ron::Int(2),
-                    span: Span { start: Pos { line: 2, col: 2 }, end: Pos { line: 2, col: 3 } }
+                    span: Span {
+                        start: Pos { line: 2, col: 2 },
+                        end: Pos { line: 2, col: 3 }
+                    }
                 },
             ])
         );

@@ -66,7 +66,9 @@ impl Envelope {
                 && arm.pose.translation.vector.iter().all(|v| v.is_finite())
                 && arm.wrench.is_finite();
             if !finite {
-                return Err(format!("arm {i} reports a non-finite state or wrench: sensor failure"));
+                return Err(format!(
+                    "arm {i} reports a non-finite state or wrench: sensor failure"
+                ));
             }
             if obs.t - arm.wrench_t > self.limits.max_wrench_age {
                 return Err(format!(
@@ -76,7 +78,10 @@ impl Envelope {
             }
             let f = arm.wrench.force.norm();
             if f > self.limits.max_force {
-                return Err(format!("arm {i} measures {f:.1} N, above the {:.1} N safety limit", self.limits.max_force));
+                return Err(format!(
+                    "arm {i} measures {f:.1} N, above the {:.1} N safety limit",
+                    self.limits.max_force
+                ));
             }
         }
         let ch = obs.audio.channels;
@@ -89,7 +94,10 @@ impl Envelope {
                 let silent = (0..frames).all(|k| obs.audio.samples[k * ch + c] == 0.0);
                 *run = if silent { *run + frames } else { 0 };
                 if (*run as f64) > self.limits.max_mic_silence * self.audio_rate {
-                    return Err(format!("microphone {c} has dropped out (no signal for {} samples)", *run));
+                    return Err(format!(
+                        "microphone {c} has dropped out (no signal for {} samples)",
+                        *run
+                    ));
                 }
             }
         }
@@ -97,13 +105,28 @@ impl Envelope {
     }
 
     /// Brings every command within the envelope.
-    pub fn apply(&mut self, commands: &mut ArmCommands, obs: &Observation, dt: f64) -> Result<(), String> {
-        let lo = Vector3::new(self.limits.workspace_min.0, self.limits.workspace_min.1, self.limits.workspace_min.2);
-        let hi = Vector3::new(self.limits.workspace_max.0, self.limits.workspace_max.1, self.limits.workspace_max.2);
+    pub fn apply(
+        &mut self,
+        commands: &mut ArmCommands,
+        obs: &Observation,
+        dt: f64,
+    ) -> Result<(), String> {
+        let lo = Vector3::new(
+            self.limits.workspace_min.0,
+            self.limits.workspace_min.1,
+            self.limits.workspace_min.2,
+        );
+        let hi = Vector3::new(
+            self.limits.workspace_max.0,
+            self.limits.workspace_max.1,
+            self.limits.workspace_max.2,
+        );
         let max_step = self.limits.max_speed * dt;
         for (i, cmd) in commands.as_mut_slice().iter_mut().enumerate() {
             if !cmd.is_valid() {
-                return Err(format!("arm {i} was commanded a non-finite or negative value"));
+                return Err(format!(
+                    "arm {i} was commanded a non-finite or negative value"
+                ));
             }
             let mut p = cmd.target.translation.vector;
             let clamped = p.zip_zip_map(&lo, &hi, |v, l, h| v.clamp(l, h));
@@ -115,7 +138,11 @@ impl Envelope {
             // Holding still where the arm is needs no speed limit, and the next target is measured
             // from there; so is the first target of a run.
             let holding = measured == Some(p);
-            let from = if holding { None } else { self.previous.get(i).copied().flatten().or(measured) };
+            let from = if holding {
+                None
+            } else {
+                self.previous.get(i).copied().flatten().or(measured)
+            };
             if let Some(from) = from {
                 let step = p - from;
                 let n = step.norm();
@@ -132,7 +159,6 @@ impl Envelope {
         }
         Ok(())
     }
-
 }
 
 fn limit_effort(cmd: &mut ArmCommand, limits: &SafetyLimits, adjusted: &mut Adjustments) {
@@ -165,11 +191,17 @@ mod tests {
         let mut b = ScriptedBackend::bimanual();
         let mut obs = Observation::default();
         b.observe(&mut obs).expect("observe");
-        let limits = SafetyLimits { max_speed: 0.1, ..Default::default() };
+        let limits = SafetyLimits {
+            max_speed: 0.1,
+            ..Default::default()
+        };
         let mut env = Envelope::new(limits, b.info());
         let start = obs.arms[0].pose.translation.vector;
         let far = Isometry3::from_parts(Translation3::new(9.0, 0.0, 0.3), Default::default());
-        let mut cmds = ArmCommands::new(vec![ArmCommand::hold(far), ArmCommand::hold(obs.arms[1].pose)]);
+        let mut cmds = ArmCommands::new(vec![
+            ArmCommand::hold(far),
+            ArmCommand::hold(obs.arms[1].pose),
+        ]);
         env.apply(&mut cmds, &obs, 0.001).expect("valid");
         let moved = (cmds.as_slice()[0].target.translation.vector - start).norm();
         assert!((moved - 0.1 * 0.001).abs() < 1e-12, "moved {moved}");
@@ -180,13 +212,25 @@ mod tests {
     #[test]
     fn excessive_force_and_stalled_wrench_stop_the_run() {
         let mut env = Envelope::new(SafetyLimits::default(), ScriptedBackend::bimanual().info());
-        let mut obs = Observation { t: 1.0, arms: vec![Default::default()], ..Default::default() };
+        let mut obs = Observation {
+            t: 1.0,
+            arms: vec![Default::default()],
+            ..Default::default()
+        };
         obs.arms[0].wrench_t = 1.0;
         assert!(env.check_observation(&obs).is_ok());
         obs.arms[0].wrench.force.z = 100.0;
-        assert!(env.check_observation(&obs).unwrap_err().contains("safety limit"));
+        assert!(
+            env.check_observation(&obs)
+                .unwrap_err()
+                .contains("safety limit")
+        );
         obs.arms[0].wrench.force.z = 0.0;
         obs.arms[0].wrench_t = 0.9;
-        assert!(env.check_observation(&obs).unwrap_err().contains("not updated"));
+        assert!(
+            env.check_observation(&obs)
+                .unwrap_err()
+                .contains("not updated")
+        );
     }
 }

@@ -6,7 +6,8 @@
 
 use sous_api::nalgebra::{Isometry3, Translation3, Vector3, Vector6};
 use sous_api::{
-    ArmCommand, ArmInfo, ArmState, Backend, BackendError, BackendInfo, Capabilities, ClockKind, Observation, Wrench,
+    ArmCommand, ArmInfo, ArmState, Backend, BackendError, BackendInfo, Capabilities, ClockKind,
+    Observation, Wrench,
 };
 
 /// An axis-aligned wall: the tool of `arm` may not go past `position` along `axis` in direction `sign`.
@@ -63,7 +64,11 @@ impl ScriptedBackend {
             name: "scripted".into(),
             arms: arms
                 .iter()
-                .map(|(n, _)| ArmInfo { name: (*n).into(), base: Isometry3::identity(), tool: "tool".into() })
+                .map(|(n, _)| ArmInfo {
+                    name: (*n).into(),
+                    base: Isometry3::identity(),
+                    tool: "tool".into(),
+                })
                 .collect(),
             mics: Vec::new(),
             audio_rate: 0.0,
@@ -72,8 +77,10 @@ impl ScriptedBackend {
             clock: ClockKind::Simulated,
             capabilities: Capabilities::default(),
         };
-        let poses: Vec<Isometry3<f64>> =
-            arms.iter().map(|(_, p)| Isometry3::from_parts(Translation3::from(*p), Default::default())).collect();
+        let poses: Vec<Isometry3<f64>> = arms
+            .iter()
+            .map(|(_, p)| Isometry3::from_parts(Translation3::from(*p), Default::default()))
+            .collect();
         let n = poses.len();
         ScriptedBackend {
             info,
@@ -92,7 +99,10 @@ impl ScriptedBackend {
 
     /// The knife and tong arms of sous's bimanual setup, tools 0.3 m above the board.
     pub fn bimanual() -> Self {
-        Self::new(&[("knife", Vector3::new(0.5, 0.0, 0.3)), ("tong", Vector3::new(0.5, 0.3, 0.3))])
+        Self::new(&[
+            ("knife", Vector3::new(0.5, 0.0, 0.3)),
+            ("tong", Vector3::new(0.5, 0.3, 0.3)),
+        ])
     }
 
     /// The current tool position of an arm.
@@ -115,16 +125,38 @@ impl Backend for ScriptedBackend {
     }
 
     fn observe(&mut self, out: &mut Observation) -> Result<(), BackendError> {
-        if self.fault_active(|f| if let ScriptedFault::ObserveError(t) = f { Some(*t) } else { None }) {
+        if self.fault_active(|f| {
+            if let ScriptedFault::ObserveError(t) = f {
+                Some(*t)
+            } else {
+                None
+            }
+        }) {
             return Err(BackendError::Sensor("scripted observe failure".into()));
         }
-        let nan = self.fault_active(|f| if let ScriptedFault::NanWrench(t) = f { Some(*t) } else { None });
+        let nan = self.fault_active(|f| {
+            if let ScriptedFault::NanWrench(t) = f {
+                Some(*t)
+            } else {
+                None
+            }
+        });
         out.t = self.t;
         out.arms.resize_with(self.poses.len(), ArmState::default);
         for (i, arm) in out.arms.iter_mut().enumerate() {
             arm.pose = self.poses[i];
-            arm.twist = Vector6::new(self.velocities[i].x, self.velocities[i].y, self.velocities[i].z, 0.0, 0.0, 0.0);
-            arm.wrench = Wrench { force: self.forces[i], torque: Vector3::zeros() };
+            arm.twist = Vector6::new(
+                self.velocities[i].x,
+                self.velocities[i].y,
+                self.velocities[i].z,
+                0.0,
+                0.0,
+                0.0,
+            );
+            arm.wrench = Wrench {
+                force: self.forces[i],
+                torque: Vector3::zeros(),
+            };
             if nan && i == 0 {
                 arm.wrench.force.z = f64::NAN;
             }
@@ -141,11 +173,21 @@ impl Backend for ScriptedBackend {
 
     fn step(&mut self, commands: &[ArmCommand]) -> Result<(), BackendError> {
         if commands.len() != self.poses.len() {
-            return Err(BackendError::BadCommand(format!("{} commands for {} arms", commands.len(), self.poses.len())));
+            return Err(BackendError::BadCommand(format!(
+                "{} commands for {} arms",
+                commands.len(),
+                self.poses.len()
+            )));
         }
         let dt = self.info.control_period;
         let alpha = (self.bandwidth * dt).min(1.0);
-        let stall = self.fault_active(|f| if let ScriptedFault::WrenchStall(t) = f { Some(*t) } else { None });
+        let stall = self.fault_active(|f| {
+            if let ScriptedFault::WrenchStall(t) = f {
+                Some(*t)
+            } else {
+                None
+            }
+        });
         for (i, cmd) in commands.iter().enumerate() {
             let target = cmd.target.translation.vector;
             let before = self.poses[i].translation.vector;

@@ -68,8 +68,12 @@ pub fn summarize(
     wall_time_s: f64,
     food_predicted: Option<String>,
 ) -> RunSummary {
-    let peak_force_n =
-        info.arms.iter().zip(report.peak_force.iter()).map(|(a, f)| (a.name.clone(), *f)).collect();
+    let peak_force_n = info
+        .arms
+        .iter()
+        .zip(report.peak_force.iter())
+        .map(|(a, f)| (a.name.clone(), *f))
+        .collect();
     RunSummary {
         tree: tree.to_string(),
         backend: info.name.clone(),

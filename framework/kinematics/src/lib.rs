@@ -215,7 +215,12 @@ impl RobotModel {
         })?;
         let invalid = |name: &str, message: String| {
             let (line, col) = locate(text, name);
-            KinError::Invalid { path: source.clone(), line, col, message }
+            KinError::Invalid {
+                path: source.clone(),
+                line,
+                col,
+                message,
+            }
         };
         let links: Vec<String> = robot.links.iter().map(|l| l.name.clone()).collect();
         let mut joints = Vec::with_capacity(robot.joints.len());
@@ -224,14 +229,20 @@ impl RobotModel {
                 if !links.iter().any(|l| l == end) {
                     return Err(invalid(
                         &j.name,
-                        format!("joint `{}` refers to link `{end}`, which is not defined", j.name),
+                        format!(
+                            "joint `{}` refers to link `{end}`, which is not defined",
+                            j.name
+                        ),
                     ));
                 }
             }
             if joints.iter().any(|o: &UrdfJoint| o.child == j.child.link) {
                 return Err(invalid(
                     &j.name,
-                    format!("link `{}` has two parent joints; a URDF must be a tree", j.child.link),
+                    format!(
+                        "link `{}` has two parent joints; a URDF must be a tree",
+                        j.child.link
+                    ),
                 ));
             }
             let kind = match j.joint_type {
@@ -251,13 +262,19 @@ impl RobotModel {
             };
             let axis = Vector3::from(j.axis.xyz.0);
             if kind.is_some() && !(axis.norm() > 1e-9 && axis.iter().all(|v| v.is_finite())) {
-                return Err(invalid(&j.name, format!("joint `{}` has a zero or invalid axis", j.name)));
+                return Err(invalid(
+                    &j.name,
+                    format!("joint `{}` has a zero or invalid axis", j.name),
+                ));
             }
             let origin = pose_to_isometry(&j.origin);
             if !origin.translation.vector.iter().all(|v| v.is_finite())
                 || !origin.rotation.coords.iter().all(|v| v.is_finite())
             {
-                return Err(invalid(&j.name, format!("joint `{}` has a non-finite origin", j.name)));
+                return Err(invalid(
+                    &j.name,
+                    format!("joint `{}` has a non-finite origin", j.name),
+                ));
             }
             let limits = match kind {
                 Some(JointKind::Continuous) => JointLimits {
@@ -274,7 +291,10 @@ impl RobotModel {
                 },
             };
             if matches!(kind, Some(JointKind::Revolute | JointKind::Prismatic)) {
-                if !(limits.lower.is_finite() && limits.upper.is_finite() && limits.lower <= limits.upper) {
+                if !(limits.lower.is_finite()
+                    && limits.upper.is_finite()
+                    && limits.lower <= limits.upper)
+                {
                     return Err(invalid(
                         &j.name,
                         format!(
@@ -283,10 +303,13 @@ impl RobotModel {
                         ),
                     ));
                 }
-                if !(limits.velocity > 0.0) {
+                if limits.velocity.is_nan() || limits.velocity <= 0.0 {
                     return Err(invalid(
                         &j.name,
-                        format!("joint `{}` needs a positive velocity limit, got {}", j.name, limits.velocity),
+                        format!(
+                            "joint `{}` needs a positive velocity limit, got {}",
+                            j.name, limits.velocity
+                        ),
                     ));
                 }
             }
@@ -300,7 +323,12 @@ impl RobotModel {
                 limits,
             });
         }
-        Ok(RobotModel { name: robot.name, source, links, joints })
+        Ok(RobotModel {
+            name: robot.name,
+            source,
+            links,
+            joints,
+        })
     }
 
     /// The robot's name in the URDF.
@@ -329,9 +357,16 @@ impl RobotModel {
             .min_by_key(|(d, _)| *d);
         let hint = match best {
             Some((d, l)) if d <= 3 => format!(" in {}; did you mean `{l}`?", self.source.display()),
-            _ => format!(" in {}; links: {}", self.source.display(), self.links.join(", ")),
+            _ => format!(
+                " in {}; links: {}",
+                self.source.display(),
+                self.links.join(", ")
+            ),
         };
-        KinError::UnknownLink { name: name.to_string(), hint }
+        KinError::UnknownLink {
+            name: name.to_string(),
+            hint,
+        }
     }
 
     /// The serial chain from the root link to `tip`.
@@ -382,7 +417,12 @@ impl RobotModel {
                 pending = Isometry3::identity();
             }
         }
-        Ok(Chain { base: base.to_string(), tip: tip.to_string(), joints, tip_offset: pending })
+        Ok(Chain {
+            base: base.to_string(),
+            tip: tip.to_string(),
+            joints,
+            tip_offset: pending,
+        })
     }
 }
 
@@ -445,15 +485,42 @@ pub fn pose_error(current: &Isometry3<f64>, target: &Isometry3<f64>) -> Vector6<
     Vector6::new(dp.x, dp.y, dp.z, dr.x, dr.y, dr.z)
 }
 
+/// [`dls_step`] written into `out` (one value per Jacobian column) without allocating.
+pub fn dls_step_into(
+    jacobian: &Matrix6xX<f64>,
+    error: &Vector6<f64>,
+    damping: f64,
+    out: &mut [f64],
+) {
+    let mut jjt = Matrix6::identity() * (damping * damping);
+    for c in jacobian.column_iter() {
+        jjt += c * c.transpose();
+    }
+    let y = match jjt.cholesky() {
+        Some(c) => c.solve(error),
+        None => jjt
+            .pseudo_inverse(1e-12)
+            .map(|p| p * error)
+            .unwrap_or_else(|_| Vector6::zeros()),
+    };
+    for (o, c) in out.iter_mut().zip(jacobian.column_iter()) {
+        *o = c.dot(&y);
+    }
+}
+
 /// One damped-least-squares step: `Jᵀ (J Jᵀ + λ² I)⁻¹ e`, the joint change that best produces the
 /// twist or pose error `e` without blowing up near singularities.
 pub fn dls_step(jacobian: &Matrix6xX<f64>, error: &Vector6<f64>, damping: f64) -> DVector<f64> {
-    let jjt: Matrix6<f64> = jacobian * jacobian.transpose() + Matrix6::identity() * (damping * damping);
+    let jjt: Matrix6<f64> =
+        jacobian * jacobian.transpose() + Matrix6::identity() * (damping * damping);
     let y = match jjt.cholesky() {
         Some(c) => c.solve(error),
         // J Jᵀ + λ² I is positive definite for λ > 0; with λ = 0 at a singularity fall back to
         // a pseudo-inverse through the SVD.
-        None => jjt.pseudo_inverse(1e-12).map(|p| p * error).unwrap_or_else(|_| Vector6::zeros()),
+        None => jjt
+            .pseudo_inverse(1e-12)
+            .map(|p| p * error)
+            .unwrap_or_else(|_| Vector6::zeros()),
     };
     jacobian.transpose() * y
 }
@@ -498,7 +565,10 @@ impl Chain {
 
     fn check(&self, q: &[f64]) -> Result<(), KinError> {
         if q.len() != self.joints.len() {
-            return Err(KinError::DofMismatch { expected: self.joints.len(), got: q.len() });
+            return Err(KinError::DofMismatch {
+                expected: self.joints.len(),
+                got: q.len(),
+            });
         }
         if let Some((index, &value)) = q.iter().enumerate().find(|(_, v)| !v.is_finite()) {
             return Err(KinError::NotFinite { index, value });
@@ -524,7 +594,11 @@ impl Chain {
         let mut t = Isometry3::identity();
         for (j, &qi) in self.joints.iter().zip(q) {
             t *= j.origin;
-            frames.push((t.translation.vector, t.rotation * j.axis.into_inner(), j.kind));
+            frames.push((
+                t.translation.vector,
+                t.rotation * j.axis.into_inner(),
+                j.kind,
+            ));
             t *= j.motion(qi);
         }
         let tip = t * self.tip_offset;
@@ -543,6 +617,38 @@ impl Chain {
         Ok((tip, jac))
     }
 
+    /// Like [`fk_jacobian`](Chain::fk_jacobian) but writes the Jacobian into `jac` (resized to
+    /// 6 × dof if needed) without allocating: for control loops that run it every millisecond.
+    pub fn fk_jacobian_into(
+        &self,
+        q: &[f64],
+        jac: &mut Matrix6xX<f64>,
+    ) -> Result<Isometry3<f64>, KinError> {
+        self.check(q)?;
+        let n = self.joints.len();
+        if jac.ncols() != n {
+            *jac = Matrix6xX::zeros(n);
+        }
+        let tip = self.fk(q)?;
+        let p = tip.translation.vector;
+        let mut t = Isometry3::identity();
+        for (i, (j, &qi)) in self.joints.iter().zip(q).enumerate() {
+            t *= j.origin;
+            let o = t.translation.vector;
+            let z = t.rotation * j.axis.into_inner();
+            let col: Vector6<f64> = match j.kind {
+                JointKind::Revolute | JointKind::Continuous => {
+                    let v = z.cross(&(p - o));
+                    Vector6::new(v.x, v.y, v.z, z.x, z.y, z.z)
+                }
+                JointKind::Prismatic => Vector6::new(z.x, z.y, z.z, 0.0, 0.0, 0.0),
+            };
+            jac.set_column(i, &col);
+            t *= j.motion(qi);
+        }
+        Ok(tip)
+    }
+
     /// Geometric Jacobian (6 × dof, base frame, linear rows first, at the tip origin).
     pub fn jacobian(&self, q: &[f64]) -> Result<Matrix6xX<f64>, KinError> {
         self.fk_jacobian(q).map(|(_, j)| j)
@@ -559,8 +665,12 @@ impl Chain {
         options: &IkOptions,
     ) -> Result<IkSolution, KinError> {
         self.check(q0)?;
-        let mut q: Vec<f64> =
-            self.joints.iter().zip(q0).map(|(j, &v)| j.limits.clamp(v)).collect();
+        let mut q: Vec<f64> = self
+            .joints
+            .iter()
+            .zip(q0)
+            .map(|(j, &v)| j.limits.clamp(v))
+            .collect();
         let mut best = (f64::INFINITY, q.clone(), 0.0, 0.0);
         for it in 0..=options.max_iterations {
             let (pose, jac) = self.fk_jacobian(&q)?;
@@ -657,7 +767,11 @@ mod tests {
     #[test]
     fn unknown_link_suggests_a_name() -> Result<(), KinError> {
         let model = RobotModel::from_urdf_str(TWO_LINK, "two.urdf")?;
-        let err = model.chain_to("tipp").err().map(|e| e.to_string()).unwrap_or_default();
+        let err = model
+            .chain_to("tipp")
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_default();
         assert!(err.contains("did you mean `tip`"), "{err}");
         Ok(())
     }

@@ -46,14 +46,26 @@ fn flange_matches_golden_values() -> Result<(), KinError> {
         for i in 0..3 {
             let d6 = (p[i] - c.flange_position[i]).abs();
             let dfull = (p[i] - c.flange_position_full[i]).abs();
-            assert!(d6 <= 1e-6, "{}: position[{i}] off the 6-decimal value by {d6}", c.name);
-            assert!(dfull <= 1e-7, "{}: position[{i}] off the full value by {dfull}", c.name);
+            assert!(
+                d6 <= 1e-6,
+                "{}: position[{i}] off the 6-decimal value by {d6}",
+                c.name
+            );
+            assert!(
+                dfull <= 1e-7,
+                "{}: position[{i}] off the full value by {dfull}",
+                c.name
+            );
             worst = worst.max(dfull);
             for j in 0..3 {
                 let e6 = (r[(i, j)] - c.flange_rotation[i][j]).abs();
                 let efull = (r[(i, j)] - c.flange_rotation_full[i][j]).abs();
                 assert!(e6 <= 1e-6, "{}: R[{i}][{j}] off by {e6}", c.name);
-                assert!(efull <= 1e-7, "{}: R[{i}][{j}] off the full value by {efull}", c.name);
+                assert!(
+                    efull <= 1e-7,
+                    "{}: R[{i}][{j}] off the full value by {efull}",
+                    c.name
+                );
             }
         }
     }
@@ -67,7 +79,11 @@ fn hand_tcp_matches_golden_values() -> Result<(), KinError> {
     for c in golden().configs {
         let p = tcp.fk(&c.q)?.translation.vector;
         for i in 0..3 {
-            assert!((p[i] - c.hand_tcp_position_full[i]).abs() <= 1e-7, "{}", c.name);
+            assert!(
+                (p[i] - c.hand_tcp_position_full[i]).abs() <= 1e-7,
+                "{}",
+                c.name
+            );
         }
     }
     Ok(())
@@ -85,7 +101,12 @@ fn jacobian_matches_finite_differences() -> Result<(), KinError> {
         let pp = tcp.fk(&qp)?;
         let e = sous_kinematics::pose_error(&pose, &pp) / h;
         for r in 0..6 {
-            assert!((jac[(r, i)] - e[r]).abs() < 1e-5, "J[{r}][{i}] = {} vs {}", jac[(r, i)], e[r]);
+            assert!(
+                (jac[(r, i)] - e[r]).abs() < 1e-5,
+                "J[{r}][{i}] = {} vs {}",
+                jac[(r, i)],
+                e[r]
+            );
         }
     }
     Ok(())
@@ -96,7 +117,15 @@ fn ik_reaches_a_reachable_pose_within_limits() -> Result<(), KinError> {
     let tcp = chain("panda_hand_tcp")?;
     let target_q = [0.3, -0.5, 0.2, -2.0, 0.4, 1.8, -0.6];
     let target = tcp.fk(&target_q)?;
-    let home = [0.0, -std::f64::consts::FRAC_PI_4, 0.0, -3.0 * std::f64::consts::FRAC_PI_4, 0.0, std::f64::consts::FRAC_PI_2, std::f64::consts::FRAC_PI_4];
+    let home = [
+        0.0,
+        -std::f64::consts::FRAC_PI_4,
+        0.0,
+        -3.0 * std::f64::consts::FRAC_PI_4,
+        0.0,
+        std::f64::consts::FRAC_PI_2,
+        std::f64::consts::FRAC_PI_4,
+    ];
     let sol = tcp.ik(&target, &home, &IkOptions::default())?;
     assert!(sol.converged, "{sol:?}");
     for (q, l) in sol.q.iter().zip(tcp.limits()) {
@@ -109,7 +138,11 @@ fn ik_reaches_a_reachable_pose_within_limits() -> Result<(), KinError> {
 fn ik_of_an_unreachable_pose_stays_within_limits() -> Result<(), KinError> {
     let tcp = chain("panda_hand_tcp")?;
     let far = Isometry3::from_parts(Translation3::new(2.0, 0.0, 0.5), UnitQuaternion::identity());
-    let sol = tcp.ik(&far, &[0.0, -0.7, 0.0, -2.3, 0.0, 1.57, 0.78], &IkOptions::default())?;
+    let sol = tcp.ik(
+        &far,
+        &[0.0, -0.7, 0.0, -2.3, 0.0, 1.57, 0.78],
+        &IkOptions::default(),
+    )?;
     assert!(!sol.converged);
     for (q, l) in sol.q.iter().zip(tcp.limits()) {
         assert!(*q >= l.lower - 1e-12 && *q <= l.upper + 1e-12);
@@ -120,6 +153,12 @@ fn ik_of_an_unreachable_pose_stays_within_limits() -> Result<(), KinError> {
 #[test]
 fn wrong_length_is_an_error() -> Result<(), KinError> {
     let flange = chain("panda_link8")?;
-    assert!(matches!(flange.fk(&[0.0; 6]), Err(KinError::DofMismatch { expected: 7, got: 6 })));
+    assert!(matches!(
+        flange.fk(&[0.0; 6]),
+        Err(KinError::DofMismatch {
+            expected: 7,
+            got: 6
+        })
+    ));
     Ok(())
 }

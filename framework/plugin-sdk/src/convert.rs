@@ -96,7 +96,10 @@ pub fn command_from_pod(p: &CommandPod) -> ArmCommand {
             force: Vector3::new(p.feedforward[0], p.feedforward[1], p.feedforward[2]),
             torque: Vector3::new(p.feedforward[3], p.feedforward[4], p.feedforward[5]),
         },
-        gripper: (p.has_gripper != 0).then_some(GripperCommand { width: p.gripper_width, force: p.gripper_force }),
+        gripper: (p.has_gripper != 0).then_some(GripperCommand {
+            width: p.gripper_width,
+            force: p.gripper_force,
+        }),
     }
 }
 
@@ -111,7 +114,10 @@ mod tests {
             UnitQuaternion::from_euler_angles(0.1, -0.2, 0.3),
         );
         let mut c = ArmCommand::hold(pose);
-        c.gripper = Some(GripperCommand { width: 0.02, force: 8.0 });
+        c.gripper = Some(GripperCommand {
+            width: 0.02,
+            force: 8.0,
+        });
         c.feedforward.force.z = -3.0;
         let back = command_from_pod(&command_to_pod(&c));
         assert!((back.target.translation.vector - c.target.translation.vector).norm() < 1e-12);

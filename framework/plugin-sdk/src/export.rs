@@ -3,14 +3,15 @@
 
 use crate::convert::{command_from_pod, command_to_pod, observation_from_input};
 use crate::{
-    ABI_MAGIC, ABI_MAJOR, ABI_MINOR, EVENT_NAME_LEN, EventPod, KIND_CONDITION, KIND_MONITOR, KIND_SKILL, MAX_ARMS,
-    MAX_EVENTS, NodeTable, PluginTable, RC_ERROR, RC_OK, RC_PANIC, STATUS_FAILURE, STATUS_RUNNING, STATUS_SUCCESS,
-    TickInput, TickOutput,
+    ABI_MAGIC, ABI_MAJOR, ABI_MINOR, EVENT_NAME_LEN, EventPod, KIND_CONDITION, KIND_MONITOR,
+    KIND_SKILL, MAX_ARMS, MAX_EVENTS, NodeTable, PluginTable, RC_ERROR, RC_OK, RC_PANIC,
+    STATUS_FAILURE, STATUS_RUNNING, STATUS_SUCCESS, TickInput, TickOutput,
 };
 use serde::Deserialize;
 use sous_api::{
-    ArmCommands, ArmInfo, BackendInfo, Blackboard, BuildContext, BuildError, Capabilities, ClockKind, Condition,
-    Monitor, MonitorContext, Observation, ParamSpec, Skill, Status, TickContext,
+    ArmCommands, ArmInfo, BackendInfo, Blackboard, BuildContext, BuildError, Capabilities,
+    ClockKind, Condition, Monitor, MonitorContext, Observation, ParamSpec, Skill, Status,
+    TickContext,
 };
 use std::ffi::{CString, c_char, c_void};
 use std::panic::{AssertUnwindSafe, catch_unwind};
@@ -69,7 +70,10 @@ fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
 /// # Safety
 /// `config` and `context` must point to `config_len` and `context_len` readable bytes, `out` to a
 /// writable pointer, `err` to `err_cap` writable bytes and `err_len` to a writable `usize`.
-#[expect(clippy::too_many_arguments, reason = "the C signature of NodeTable::create")]
+#[expect(
+    clippy::too_many_arguments,
+    reason = "the C signature of NodeTable::create"
+)]
 pub unsafe fn create_instance<T: PluginNode>(
     config: *const u8,
     config_len: usize,
@@ -90,18 +94,28 @@ pub unsafe fn create_instance<T: PluginNode>(
     };
     // SAFETY: the caller guarantees both ranges are readable for the duration of the call.
     let (config, context) = unsafe {
-        (std::slice::from_raw_parts(config, config_len), std::slice::from_raw_parts(context, context_len))
+        (
+            std::slice::from_raw_parts(config, config_len),
+            std::slice::from_raw_parts(context, context_len),
+        )
     };
     let result = catch_unwind(AssertUnwindSafe(|| -> Result<Instance<T>, String> {
-        let config = std::str::from_utf8(config).map_err(|e| format!("configuration is not UTF-8: {e}"))?;
-        let context = std::str::from_utf8(context).map_err(|e| format!("context is not UTF-8: {e}"))?;
-        let context: CreateContext = ron::from_str(context).map_err(|e| format!("bad context: {e}"))?;
+        let config =
+            std::str::from_utf8(config).map_err(|e| format!("configuration is not UTF-8: {e}"))?;
+        let context =
+            std::str::from_utf8(context).map_err(|e| format!("context is not UTF-8: {e}"))?;
+        let context: CreateContext =
+            ron::from_str(context).map_err(|e| format!("bad context: {e}"))?;
         let info = BackendInfo {
             name: "host".into(),
             arms: context
                 .arms
                 .iter()
-                .map(|n| ArmInfo { name: n.clone(), base: Default::default(), tool: String::new() })
+                .map(|n| ArmInfo {
+                    name: n.clone(),
+                    base: Default::default(),
+                    tool: String::new(),
+                })
                 .collect(),
             mics: Vec::new(),
             audio_rate: 0.0,
@@ -112,7 +126,11 @@ pub unsafe fn create_instance<T: PluginNode>(
         };
         let mut blackboard = Blackboard::new();
         let base = std::env::current_dir().unwrap_or_default();
-        let mut ctx = BuildContext { backend: &info, blackboard: &mut blackboard, base_dir: &base };
+        let mut ctx = BuildContext {
+            backend: &info,
+            blackboard: &mut blackboard,
+            base_dir: &base,
+        };
         let node = T::build(config, &mut ctx).map_err(|e| match e.param {
             Some(p) => format!("parameter `{p}`: {}", e.message),
             None => e.message,
@@ -137,7 +155,10 @@ pub unsafe fn create_instance<T: PluginNode>(
             RC_OK
         }
         Ok(Err(msg)) => fail(msg),
-        Err(payload) => fail(format!("panicked while building: {}", panic_message(payload.as_ref()))),
+        Err(payload) => fail(format!(
+            "panicked while building: {}",
+            panic_message(payload.as_ref())
+        )),
     }
 }
 
@@ -194,7 +215,11 @@ impl<T> Instance<T> {
         for e in events.iter().take(MAX_EVENTS) {
             let name = self.blackboard.event_name(e.kind).as_bytes();
             let n = name.len().min(EVENT_NAME_LEN);
-            let mut pod = EventPod { t: e.t, name_len: n as u32, ..Default::default() };
+            let mut pod = EventPod {
+                t: e.t,
+                name_len: n as u32,
+                ..Default::default()
+            };
             pod.name[..n].copy_from_slice(&name[..n]);
             output.events[output.event_count as usize] = pod;
             output.event_count += 1;
@@ -230,7 +255,10 @@ macro_rules! with_ctx {
     }};
 }
 
-fn call_ptrs<'a>(input: *const TickInput, output: *mut TickOutput) -> Result<(&'a TickInput, &'a mut TickOutput), String> {
+fn call_ptrs<'a>(
+    input: *const TickInput,
+    output: *mut TickOutput,
+) -> Result<(&'a TickInput, &'a mut TickOutput), String> {
     if input.is_null() || output.is_null() {
         return Err("null tick data".into());
     }
@@ -238,14 +266,22 @@ fn call_ptrs<'a>(input: *const TickInput, output: *mut TickOutput) -> Result<(&'
     Ok(unsafe { (&*input, &mut *output) })
 }
 
-unsafe extern "C" fn skill_start<T: PluginNode + Skill>(inst: *mut c_void, input: *const TickInput, output: *mut TickOutput) -> i32 {
+unsafe extern "C" fn skill_start<T: PluginNode + Skill>(
+    inst: *mut c_void,
+    input: *const TickInput,
+    output: *mut TickOutput,
+) -> i32 {
     guard::<T>(inst, |i| {
         let (input, output) = call_ptrs(input, output)?;
         with_ctx!(i, input, output, |ctx| i.node.start(&mut ctx)).map_err(|e| e.message)
     })
 }
 
-unsafe extern "C" fn skill_tick<T: PluginNode + Skill>(inst: *mut c_void, input: *const TickInput, output: *mut TickOutput) -> i32 {
+unsafe extern "C" fn skill_tick<T: PluginNode + Skill>(
+    inst: *mut c_void,
+    input: *const TickInput,
+    output: *mut TickOutput,
+) -> i32 {
     guard::<T>(inst, |i| {
         let (input, output) = call_ptrs(input, output)?;
         let s = with_ctx!(i, input, output, |ctx| i.node.tick(&mut ctx)).map_err(|e| e.message)?;
@@ -254,7 +290,11 @@ unsafe extern "C" fn skill_tick<T: PluginNode + Skill>(inst: *mut c_void, input:
     })
 }
 
-unsafe extern "C" fn skill_halt<T: PluginNode + Skill>(inst: *mut c_void, input: *const TickInput, output: *mut TickOutput) -> i32 {
+unsafe extern "C" fn skill_halt<T: PluginNode + Skill>(
+    inst: *mut c_void,
+    input: *const TickInput,
+    output: *mut TickOutput,
+) -> i32 {
     guard::<T>(inst, |i| {
         let (input, output) = call_ptrs(input, output)?;
         with_ctx!(i, input, output, |ctx| i.node.halt(&mut ctx));
@@ -262,7 +302,11 @@ unsafe extern "C" fn skill_halt<T: PluginNode + Skill>(inst: *mut c_void, input:
     })
 }
 
-unsafe extern "C" fn skill_arms<T: PluginNode + Skill>(inst: *mut c_void, out: *mut u32, cap: usize) -> usize {
+unsafe extern "C" fn skill_arms<T: PluginNode + Skill>(
+    inst: *mut c_void,
+    out: *mut u32,
+    cap: usize,
+) -> usize {
     let mut count = 0;
     let rc = guard::<T>(inst, |i| {
         let arms = i.node.arms();
@@ -278,14 +322,22 @@ unsafe extern "C" fn skill_arms<T: PluginNode + Skill>(inst: *mut c_void, out: *
     if rc == RC_OK { count } else { 0 }
 }
 
-unsafe extern "C" fn condition_start<T: PluginNode + Condition>(inst: *mut c_void, input: *const TickInput, output: *mut TickOutput) -> i32 {
+unsafe extern "C" fn condition_start<T: PluginNode + Condition>(
+    inst: *mut c_void,
+    input: *const TickInput,
+    output: *mut TickOutput,
+) -> i32 {
     guard::<T>(inst, |i| {
         let (input, output) = call_ptrs(input, output)?;
         with_ctx!(i, input, output, |ctx| i.node.start(&mut ctx)).map_err(|e| e.message)
     })
 }
 
-unsafe extern "C" fn condition_check<T: PluginNode + Condition>(inst: *mut c_void, input: *const TickInput, output: *mut TickOutput) -> i32 {
+unsafe extern "C" fn condition_check<T: PluginNode + Condition>(
+    inst: *mut c_void,
+    input: *const TickInput,
+    output: *mut TickOutput,
+) -> i32 {
     guard::<T>(inst, |i| {
         let (input, output) = call_ptrs(input, output)?;
         let b = with_ctx!(i, input, output, |ctx| i.node.check(&mut ctx)).map_err(|e| e.message)?;
@@ -294,7 +346,11 @@ unsafe extern "C" fn condition_check<T: PluginNode + Condition>(inst: *mut c_voi
     })
 }
 
-unsafe extern "C" fn monitor_observe<T: PluginNode + Monitor>(inst: *mut c_void, input: *const TickInput, output: *mut TickOutput) -> i32 {
+unsafe extern "C" fn monitor_observe<T: PluginNode + Monitor>(
+    inst: *mut c_void,
+    input: *const TickInput,
+    output: *mut TickOutput,
+) -> i32 {
     guard::<T>(inst, |i| {
         let (input, _) = call_ptrs(input, output)?;
         observation_from_input(input, &mut i.obs);
@@ -303,11 +359,20 @@ unsafe extern "C" fn monitor_observe<T: PluginNode + Monitor>(inst: *mut c_void,
     })
 }
 
-unsafe extern "C" fn monitor_update<T: PluginNode + Monitor>(inst: *mut c_void, input: *const TickInput, output: *mut TickOutput) -> i32 {
+unsafe extern "C" fn monitor_update<T: PluginNode + Monitor>(
+    inst: *mut c_void,
+    input: *const TickInput,
+    output: *mut TickOutput,
+) -> i32 {
     guard::<T>(inst, |i| {
         let (input, output) = call_ptrs(input, output)?;
         observation_from_input(input, &mut i.obs);
-        let mut ctx = MonitorContext { t: input.t, obs: &i.obs, blackboard: &mut i.blackboard, source: 0 };
+        let mut ctx = MonitorContext {
+            t: input.t,
+            obs: &i.obs,
+            blackboard: &mut i.blackboard,
+            source: 0,
+        };
         let r = i.node.update(&mut ctx).map_err(|e| e.message);
         i.store(input, output);
         r
@@ -323,7 +388,11 @@ unsafe extern "C" fn monitor_period<T: PluginNode + Monitor>(inst: *mut c_void) 
     p
 }
 
-unsafe extern "C" fn no_call(_inst: *mut c_void, _input: *const TickInput, _output: *mut TickOutput) -> i32 {
+unsafe extern "C" fn no_call(
+    _inst: *mut c_void,
+    _input: *const TickInput,
+    _output: *mut TickOutput,
+) -> i32 {
     RC_ERROR
 }
 
@@ -365,7 +434,18 @@ unsafe extern "C" fn create<T: PluginNode>(
     err_len: *mut usize,
 ) -> i32 {
     // SAFETY: forwarded verbatim under the same contract.
-    unsafe { create_instance::<T>(config, config_len, context, context_len, out, err, err_cap, err_len) }
+    unsafe {
+        create_instance::<T>(
+            config,
+            config_len,
+            context,
+            context_len,
+            out,
+            err,
+            err_cap,
+            err_len,
+        )
+    }
 }
 
 /// Strings the tables point to; leaked, because the tables live as long as the process.
@@ -432,7 +512,11 @@ impl<T: PluginNode + Skill> Table for AsSkill<T> {
 
 impl<T: PluginNode + Condition> Table for AsCondition<T> {
     fn table() -> NodeTable {
-        NodeTable { start: condition_start::<T>, tick: condition_check::<T>, ..base_table::<T>(KIND_CONDITION) }
+        NodeTable {
+            start: condition_start::<T>,
+            tick: condition_check::<T>,
+            ..base_table::<T>(KIND_CONDITION)
+        }
     }
 }
 
@@ -474,7 +558,10 @@ impl StaticTable {
             node_count: nodes.len() as u32,
             nodes: nodes.as_ptr(),
         };
-        StaticTable { table, _nodes: nodes }
+        StaticTable {
+            table,
+            _nodes: nodes,
+        }
     }
 
     /// The table the entry function returns.

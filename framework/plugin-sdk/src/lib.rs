@@ -37,7 +37,10 @@
 //! (by name), but it cannot read host keys. At most [`MAX_ARMS`] arms and [`MAX_EVENTS`] events per
 //! call cross the boundary.
 
-#![allow(unsafe_code, reason = "this crate is the C ABI; every unsafe block states its invariant")]
+#![allow(
+    unsafe_code,
+    reason = "this crate is the C ABI; every unsafe block states its invariant"
+)]
 
 use std::ffi::{c_char, c_void};
 
@@ -123,7 +126,11 @@ pub type CreateFn = unsafe extern "C" fn(
 /// Frees an instance.
 pub type DestroyFn = unsafe extern "C" fn(inst: *mut c_void);
 /// Starts, ticks or halts a skill or condition; observes or updates a monitor.
-pub type CallFn = unsafe extern "C" fn(inst: *mut c_void, input: *const TickInput, output: *mut TickOutput) -> i32;
+pub type CallFn = unsafe extern "C" fn(
+    inst: *mut c_void,
+    input: *const TickInput,
+    output: *mut TickOutput,
+) -> i32;
 /// A monitor's period (s).
 pub type PeriodFn = unsafe extern "C" fn(inst: *mut c_void) -> f64;
 /// The arms a skill moves: writes up to `cap` indices, returns how many there are.
@@ -227,7 +234,11 @@ pub struct EventPod {
 
 impl Default for EventPod {
     fn default() -> Self {
-        EventPod { name: [0; EVENT_NAME_LEN], name_len: 0, t: 0.0 }
+        EventPod {
+            name: [0; EVENT_NAME_LEN],
+            name_len: 0,
+            t: 0.0,
+        }
     }
 }
 
@@ -306,4 +317,7 @@ mod convert;
 mod export;
 
 pub use convert::{command_from_pod, command_to_pod, fill_arm_pod, observation_from_input};
-pub use export::{AsCondition, AsMonitor, AsSkill, Instance, PluginNode, StaticTable, Table, create_instance, table_for};
+pub use export::{
+    AsCondition, AsMonitor, AsSkill, Instance, PluginNode, StaticTable, Table, create_instance,
+    table_for,
+};

@@ -12,8 +12,8 @@
 use serde::Deserialize;
 use sous_api::nalgebra::Vector3;
 use sous_api::{
-    ArmCommand, BuildContext, BuildError, Literal, Monitor, MonitorContext, NodeError, ParamSpec, ParamType, Skill,
-    Status, TickContext,
+    ArmCommand, BuildContext, BuildError, Literal, Monitor, MonitorContext, NodeError, ParamSpec,
+    ParamType, Skill, Status, TickContext,
 };
 use sous_plugin_sdk::{PluginNode, export_plugin};
 
@@ -42,41 +42,80 @@ pub struct Wiggle {
 
 impl PluginNode for Wiggle {
     const NAME: &'static str = "example.wiggle";
-    const SUMMARY: &'static str = "Moves an arm's tool side to side along y, then back to its start.";
+    const SUMMARY: &'static str =
+        "Moves an arm's tool side to side along y, then back to its start.";
 
     fn params() -> Vec<ParamSpec> {
         vec![
             ParamSpec::required("arm", ParamType::Arm, "The arm to move."),
-            ParamSpec::optional("amplitude", ParamType::range(0.0, 0.05), Literal::Number(0.01), "Half the stroke (m)."),
-            ParamSpec::optional("period", ParamType::range(0.05, 10.0), Literal::Number(0.5), "Seconds per stroke."),
-            ParamSpec::optional("cycles", ParamType::Integer { min: Some(1), max: Some(100) }, Literal::Integer(2), "Strokes."),
+            ParamSpec::optional(
+                "amplitude",
+                ParamType::range(0.0, 0.05),
+                Literal::Number(0.01),
+                "Half the stroke (m).",
+            ),
+            ParamSpec::optional(
+                "period",
+                ParamType::range(0.05, 10.0),
+                Literal::Number(0.5),
+                "Seconds per stroke.",
+            ),
+            ParamSpec::optional(
+                "cycles",
+                ParamType::Integer {
+                    min: Some(1),
+                    max: Some(100),
+                },
+                Literal::Integer(2),
+                "Strokes.",
+            ),
         ]
     }
 
     fn build(config: &str, ctx: &mut BuildContext<'_>) -> Result<Self, BuildError> {
         let c: WiggleConfig = parse(config)?;
         let arm = ctx.arm("arm", &c.arm)?;
-        Ok(Wiggle { arm: [arm], amplitude: c.amplitude, period: c.period, cycles: c.cycles, start: None })
+        Ok(Wiggle {
+            arm: [arm],
+            amplitude: c.amplitude,
+            period: c.period,
+            cycles: c.cycles,
+            start: None,
+        })
     }
 }
 
 impl Skill for Wiggle {
     fn start(&mut self, ctx: &mut TickContext<'_>) -> Result<(), NodeError> {
-        let arm = ctx.obs.arms.get(self.arm[0]).ok_or_else(|| NodeError::new("the arm is not observed"))?;
-        let base = ctx.commands.get(self.arm[0]).copied().unwrap_or_else(|| ArmCommand::hold(arm.pose));
+        let arm = ctx
+            .obs
+            .arms
+            .get(self.arm[0])
+            .ok_or_else(|| NodeError::new("the arm is not observed"))?;
+        let base = ctx
+            .commands
+            .get(self.arm[0])
+            .copied()
+            .unwrap_or_else(|| ArmCommand::hold(arm.pose));
         self.start = Some((ctx.t, base.with_target(arm.pose)));
         Ok(())
     }
 
     fn tick(&mut self, ctx: &mut TickContext<'_>) -> Result<Status, NodeError> {
-        let Some((t0, base)) = self.start else { return Err(NodeError::new("ticked before start")) };
+        let Some((t0, base)) = self.start else {
+            return Err(NodeError::new("ticked before start"));
+        };
         let elapsed = ctx.t - t0;
         let total = self.period * f64::from(self.cycles);
         let phase = (elapsed / self.period).min(f64::from(self.cycles)) * std::f64::consts::TAU;
         let mut target = base.target;
         target.translation.vector += Vector3::new(0.0, self.amplitude * phase.sin(), 0.0);
         ctx.commands.set(self.arm[0], base.with_target(target))?;
-        Ok(if elapsed >= total { Status::Success } else { Status::Running })
+        Ok(if elapsed >= total {
+            Status::Success
+        } else {
+            Status::Running
+        })
     }
 
     fn arms(&self) -> &[usize] {
@@ -104,20 +143,32 @@ pub struct ForcePeak {
 
 impl PluginNode for ForcePeak {
     const NAME: &'static str = "example.force_peak";
-    const SUMMARY: &'static str = "Posts an event each time the force on an arm's tool rises above a threshold.";
+    const SUMMARY: &'static str =
+        "Posts an event each time the force on an arm's tool rises above a threshold.";
 
     fn params() -> Vec<ParamSpec> {
         vec![
             ParamSpec::required("arm", ParamType::Arm, "The arm to watch."),
             ParamSpec::required("above", ParamType::non_negative(), "Force threshold (N)."),
-            ParamSpec::optional("event", ParamType::Event, Literal::Text("force_peak".into()), "The event posted."),
+            ParamSpec::optional(
+                "event",
+                ParamType::Event,
+                Literal::Text("force_peak".into()),
+                "The event posted.",
+            ),
         ]
     }
 
     fn build(config: &str, ctx: &mut BuildContext<'_>) -> Result<Self, BuildError> {
         let c: ForcePeakConfig = parse(config)?;
         let arm = ctx.arm("arm", &c.arm)?;
-        Ok(ForcePeak { arm, above: c.above, event: c.event, was_above: false, kind: None })
+        Ok(ForcePeak {
+            arm,
+            above: c.above,
+            event: c.event,
+            was_above: false,
+            kind: None,
+        })
     }
 }
 
@@ -127,10 +178,16 @@ impl Monitor for ForcePeak {
     }
 
     fn update(&mut self, ctx: &mut MonitorContext<'_>) -> Result<(), NodeError> {
-        let arm = ctx.obs.arms.get(self.arm).ok_or_else(|| NodeError::new("the arm is not observed"))?;
+        let arm = ctx
+            .obs
+            .arms
+            .get(self.arm)
+            .ok_or_else(|| NodeError::new("the arm is not observed"))?;
         let above = arm.wrench.force.norm() > self.above;
         if above && !self.was_above {
-            let kind = *self.kind.get_or_insert_with(|| ctx.blackboard.event_kind(&self.event));
+            let kind = *self
+                .kind
+                .get_or_insert_with(|| ctx.blackboard.event_kind(&self.event));
             ctx.blackboard.post_event(kind, ctx.t, ctx.source);
         }
         self.was_above = above;

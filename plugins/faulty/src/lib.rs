@@ -4,7 +4,9 @@
 //! panic at the ABI boundary, fail the node, hold the arm still and keep running the tree.
 
 use serde::Deserialize;
-use sous_api::{BuildContext, BuildError, Literal, NodeError, ParamSpec, ParamType, Skill, Status, TickContext};
+use sous_api::{
+    BuildContext, BuildError, Literal, NodeError, ParamSpec, ParamType, Skill, Status, TickContext,
+};
 use sous_plugin_sdk::{PluginNode, export_plugin};
 
 #[derive(Deserialize)]
@@ -29,13 +31,25 @@ impl PluginNode for PanicAfter {
     fn params() -> Vec<ParamSpec> {
         vec![
             ParamSpec::required("arm", ParamType::Arm, "The arm to move."),
-            ParamSpec::optional("ticks", ParamType::Integer { min: Some(1), max: None }, Literal::Integer(10), "Tick that panics."),
+            ParamSpec::optional(
+                "ticks",
+                ParamType::Integer {
+                    min: Some(1),
+                    max: None,
+                },
+                Literal::Integer(10),
+                "Tick that panics.",
+            ),
         ]
     }
 
     fn build(config: &str, ctx: &mut BuildContext<'_>) -> Result<Self, BuildError> {
         let c: Config = ron::from_str(config).map_err(|e| BuildError::new(e.to_string()))?;
-        Ok(PanicAfter { arm: [ctx.arm("arm", &c.arm)?], ticks: c.ticks, count: 0 })
+        Ok(PanicAfter {
+            arm: [ctx.arm("arm", &c.arm)?],
+            ticks: c.ticks,
+            count: 0,
+        })
     }
 }
 
@@ -49,7 +63,11 @@ impl Skill for PanicAfter {
         if let Some(state) = ctx.obs.arms.get(arm) {
             let mut target = state.pose;
             target.translation.vector.z -= 0.01;
-            let cmd = ctx.commands.get(arm).copied().unwrap_or_else(|| sous_api::ArmCommand::hold(state.pose));
+            let cmd = ctx
+                .commands
+                .get(arm)
+                .copied()
+                .unwrap_or_else(|| sous_api::ArmCommand::hold(state.pose));
             ctx.commands.set(arm, cmd.with_target(target))?;
         }
         Ok(Status::Running)

@@ -8,8 +8,11 @@ use sous_plugin_sdk::{ABI_MAGIC, PluginTable};
 /// A `PluginTable` with a foreign ABI version; nothing else in it is meant to be read.
 struct OldTable(PluginTable);
 
+#[allow(
+    unsafe_code,
+    reason = "a static of a type with raw pointers needs Sync asserted"
+)]
 // SAFETY: the table holds only null pointers and integers, and is never written.
-#[allow(unsafe_code, reason = "a static of a type with raw pointers needs Sync asserted")]
 unsafe impl Sync for OldTable {}
 
 static TABLE: OldTable = OldTable(PluginTable {

@@ -143,7 +143,11 @@ impl CompareOp {
 
     /// The operator's field name.
     pub fn name(self) -> &'static str {
-        Self::ALL.iter().find(|(_, o)| *o == self).map(|(n, _)| *n).unwrap_or("eq")
+        Self::ALL
+            .iter()
+            .find(|(_, o)| *o == self)
+            .map(|(n, _)| *n)
+            .unwrap_or("eq")
     }
 }
 
@@ -250,13 +254,18 @@ pub const NODE_NAMES: &[&str] = &[
     "Fail",
 ];
 
-const TREE_FIELDS: &[&str] = &["doc", "requires", "params", "include", "monitors", "subtrees", "root"];
+const TREE_FIELDS: &[&str] = &[
+    "doc", "requires", "params", "include", "monitors", "subtrees", "root",
+];
 
 /// Decodes a parsed tree file, collecting every problem into `diags`.
 pub fn decode_tree_file(file: &Arc<Path>, node: &Node, diags: &mut Diagnostics) -> TreeFile {
     let mut out = TreeFile::default();
     let fields = match &node.value {
-        Ron::Tuple { name: Some(n), fields } if n.text == "Tree" => fields,
+        Ron::Tuple {
+            name: Some(n),
+            fields,
+        } if n.text == "Tree" => fields,
         Ron::Tuple { name: None, fields } => fields,
         other => {
             diags.error_help(
@@ -272,12 +281,22 @@ pub fn decode_tree_file(file: &Arc<Path>, node: &Node, diags: &mut Diagnostics) 
     let mut seen: Vec<&str> = Vec::new();
     for field in fields {
         let Field::Named(name, value) = field else {
-            let Field::Positional(v) = field else { continue };
-            d.diags.error(file, v.span, "the fields of `Tree(…)` are named: write `root: …`");
+            let Field::Positional(v) = field else {
+                continue;
+            };
+            d.diags.error(
+                file,
+                v.span,
+                "the fields of `Tree(…)` are named: write `root: …`",
+            );
             continue;
         };
         if seen.contains(&name.text.as_str()) {
-            d.diags.error(file, name.span, format!("field `{}` is given twice", name.text));
+            d.diags.error(
+                file,
+                name.span,
+                format!("field `{}` is given twice", name.text),
+            );
             continue;
         }
         seen.push(&name.text);
@@ -311,7 +330,11 @@ impl Decoder<'_> {
         match &node.value {
             Ron::Str(s) => Some((s.clone(), node.span)),
             other => {
-                self.diags.error(self.file, node.span, format!("expected a string, found {}", other.describe()));
+                self.diags.error(
+                    self.file,
+                    node.span,
+                    format!("expected a string, found {}", other.describe()),
+                );
                 None
             }
         }
@@ -324,7 +347,10 @@ impl Decoder<'_> {
                 self.diags.error(
                     self.file,
                     node.span,
-                    format!("expected a list of strings `[\"…\"]`, found {}", other.describe()),
+                    format!(
+                        "expected a list of strings `[\"…\"]`, found {}",
+                        other.describe()
+                    ),
                 );
                 Vec::new()
             }
@@ -336,7 +362,11 @@ impl Decoder<'_> {
         let mut out: Vec<(Name, Node)> = Vec::new();
         let mut add = |name: Name, value: Node, diags: &mut Diagnostics| {
             if out.iter().any(|(n, _)| n.text == name.text) {
-                diags.error(self.file, name.span, format!("`{}` is given twice", name.text));
+                diags.error(
+                    self.file,
+                    name.span,
+                    format!("`{}` is given twice", name.text),
+                );
             } else {
                 out.push((name, value));
             }
@@ -345,11 +375,21 @@ impl Decoder<'_> {
             Ron::Map(entries) => {
                 for (k, v) in entries {
                     match &k.value {
-                        Ron::Str(s) | Ron::Ident(s) => add(Name { text: s.clone(), span: k.span }, v.clone(), self.diags),
+                        Ron::Str(s) | Ron::Ident(s) => add(
+                            Name {
+                                text: s.clone(),
+                                span: k.span,
+                            },
+                            v.clone(),
+                            self.diags,
+                        ),
                         other => self.diags.error(
                             self.file,
                             k.span,
-                            format!("the names of {what} are strings, found {}", other.describe()),
+                            format!(
+                                "the names of {what} are strings, found {}",
+                                other.describe()
+                            ),
                         ),
                     }
                 }
@@ -369,7 +409,10 @@ impl Decoder<'_> {
             other => self.diags.error(
                 self.file,
                 node.span,
-                format!("expected {what} as `{{\"name\": value}}` or `(name: value)`, found {}", other.describe()),
+                format!(
+                    "expected {what} as `{{\"name\": value}}` or `(name: value)`, found {}",
+                    other.describe()
+                ),
             ),
         }
         out
@@ -377,22 +420,46 @@ impl Decoder<'_> {
 
     fn monitors(&mut self, node: &Node) -> Vec<MonitorDef> {
         let Ron::List(items) = &node.value else {
-            self.diags.error(self.file, node.span, "expected a list of `Monitor(kind, params)`");
+            self.diags.error(
+                self.file,
+                node.span,
+                "expected a list of `Monitor(kind, params)`",
+            );
             return Vec::new();
         };
         let mut out = Vec::new();
         for item in items {
             match &item.value {
-                Ron::Tuple { name: Some(n), fields } if n.text == "Monitor" => {
-                    let args = self.bind(item.span, "Monitor", fields, &[("kind", true), ("params", false)]);
-                    let Some(kind) = args[0].as_ref().and_then(|k| self.string(k)) else { continue };
+                Ron::Tuple {
+                    name: Some(n),
+                    fields,
+                } if n.text == "Monitor" => {
+                    let args = self.bind(
+                        item.span,
+                        "Monitor",
+                        fields,
+                        &[("kind", true), ("params", false)],
+                    );
+                    let Some(kind) = args[0].as_ref().and_then(|k| self.string(k)) else {
+                        continue;
+                    };
                     let params = args[1].as_ref().map(|p| self.params(p)).unwrap_or_default();
-                    out.push(MonitorDef { kind: Name { text: kind.0, span: kind.1 }, params, span: item.span });
+                    out.push(MonitorDef {
+                        kind: Name {
+                            text: kind.0,
+                            span: kind.1,
+                        },
+                        params,
+                        span: item.span,
+                    });
                 }
                 other => self.diags.error_help(
                     self.file,
                     item.span,
-                    format!("expected `Monitor(kind, params)`, found {}", other.describe()),
+                    format!(
+                        "expected `Monitor(kind, params)`, found {}",
+                        other.describe()
+                    ),
                     None,
                 ),
             }
@@ -402,25 +469,50 @@ impl Decoder<'_> {
 
     fn subtrees(&mut self, node: &Node) -> Vec<SubtreeDef> {
         let Ron::Map(entries) = &node.value else {
-            self.diags.error(self.file, node.span, "expected subtrees as `{\"name\": node}`");
+            self.diags.error(
+                self.file,
+                node.span,
+                "expected subtrees as `{\"name\": node}`",
+            );
             return Vec::new();
         };
         let mut out: Vec<SubtreeDef> = Vec::new();
         for (k, v) in entries {
             let Ron::Str(name) = &k.value else {
-                self.diags.error(self.file, k.span, "a subtree's name is a string");
+                self.diags
+                    .error(self.file, k.span, "a subtree's name is a string");
                 continue;
             };
             if out.iter().any(|s| &s.name.text == name) {
-                self.diags.error(self.file, k.span, format!("subtree `{name}` is defined twice"));
+                self.diags.error(
+                    self.file,
+                    k.span,
+                    format!("subtree `{name}` is defined twice"),
+                );
                 continue;
             }
-            let name = Name { text: name.clone(), span: k.span };
+            let name = Name {
+                text: name.clone(),
+                span: k.span,
+            };
             let (params, root) = match &v.value {
-                Ron::Tuple { name: Some(n), fields } if n.text == "Subtree" => {
-                    let args = self.bind(v.span, "Subtree", fields, &[("params", false), ("root", true)]);
-                    let params = args[0].as_ref().map(|p| self.named_values(p, "subtree parameters"));
-                    (params.unwrap_or_default(), args[1].as_ref().and_then(|r| self.node(r)))
+                Ron::Tuple {
+                    name: Some(n),
+                    fields,
+                } if n.text == "Subtree" => {
+                    let args = self.bind(
+                        v.span,
+                        "Subtree",
+                        fields,
+                        &[("params", false), ("root", true)],
+                    );
+                    let params = args[0]
+                        .as_ref()
+                        .map(|p| self.named_values(p, "subtree parameters"));
+                    (
+                        params.unwrap_or_default(),
+                        args[1].as_ref().and_then(|r| self.node(r)),
+                    )
                 }
                 _ => (Vec::new(), self.node(v)),
             };
@@ -437,7 +529,13 @@ impl Decoder<'_> {
     }
 
     /// Matches the fields of `Name(…)` to the node's argument names, positional or named.
-    fn bind(&mut self, span: Span, node: &str, fields: &[Field], spec: &[(&str, bool)]) -> Vec<Option<Node>> {
+    fn bind(
+        &mut self,
+        span: Span,
+        node: &str,
+        fields: &[Field],
+        spec: &[(&str, bool)],
+    ) -> Vec<Option<Node>> {
         let mut out: Vec<Option<Node>> = vec![None; spec.len()];
         let mut next_positional = 0;
         for f in fields {
@@ -447,7 +545,11 @@ impl Decoder<'_> {
                         self.diags.error(
                             self.file,
                             v.span,
-                            format!("`{node}` takes {} argument(s): {}", spec.len(), arg_list(spec)),
+                            format!(
+                                "`{node}` takes {} argument(s): {}",
+                                spec.len(),
+                                arg_list(spec)
+                            ),
                         );
                         continue;
                     }
@@ -456,7 +558,8 @@ impl Decoder<'_> {
                 }
                 Field::Named(n, v) => match spec.iter().position(|(s, _)| *s == n.text) {
                     Some(i) if out[i].is_some() => {
-                        self.diags.error(self.file, n.span, format!("`{}` is given twice", n.text));
+                        self.diags
+                            .error(self.file, n.span, format!("`{}` is given twice", n.text));
                     }
                     Some(i) => out[i] = Some(v.clone()),
                     None => self.diags.error_help(
@@ -471,7 +574,11 @@ impl Decoder<'_> {
         }
         for (i, (name, required)) in spec.iter().enumerate() {
             if *required && out[i].is_none() {
-                self.diags.error(self.file, span, format!("`{node}` needs its argument `{name}`"));
+                self.diags.error(
+                    self.file,
+                    span,
+                    format!("`{node}` needs its argument `{name}`"),
+                );
             }
         }
         out
@@ -484,7 +591,10 @@ impl Decoder<'_> {
                 self.diags.error(
                     self.file,
                     node.span,
-                    format!("`{parent}` takes a list of children `[…]`, found {}", other.describe()),
+                    format!(
+                        "`{parent}` takes a list of children `[…]`, found {}",
+                        other.describe()
+                    ),
                 );
                 Vec::new()
             }
@@ -499,11 +609,20 @@ impl Decoder<'_> {
     fn node(&mut self, node: &Node) -> Option<TreeNode> {
         let span = node.span;
         let (name, fields): (&Name, &[Field]) = match &node.value {
-            Ron::Tuple { name: Some(n), fields } => (n, fields),
+            Ron::Tuple {
+                name: Some(n),
+                fields,
+            } => (n, fields),
             Ron::Ident(id) => {
                 return match id.as_str() {
-                    "Succeed" => Some(TreeNode { ast: NodeAst::Succeed, span }),
-                    "Fail" => Some(TreeNode { ast: NodeAst::Fail, span }),
+                    "Succeed" => Some(TreeNode {
+                        ast: NodeAst::Succeed,
+                        span,
+                    }),
+                    "Fail" => Some(TreeNode {
+                        ast: NodeAst::Fail,
+                        span,
+                    }),
                     other => {
                         self.unknown_node(other, span);
                         None
@@ -515,7 +634,10 @@ impl Decoder<'_> {
                     self.file,
                     span,
                     format!("expected a tree node, found {}", other.describe()),
-                    Some("nodes look like `Sequence([…])`, `Skill(\"kind\", (…))`, `Wait(1.0)`".into()),
+                    Some(
+                        "nodes look like `Sequence([…])`, `Skill(\"kind\", (…))`, `Wait(1.0)`"
+                            .into(),
+                    ),
                 );
                 return None;
             }
@@ -529,14 +651,28 @@ impl Decoder<'_> {
                     "Fallback" => ControlOp::Fallback,
                     _ => ControlOp::ReactiveFallback,
                 };
-                let children = args[0].as_ref().map(|c| self.children(c, n)).unwrap_or_default();
+                let children = args[0]
+                    .as_ref()
+                    .map(|c| self.children(c, n))
+                    .unwrap_or_default();
                 NodeAst::Control { op, children }
             }
             "Parallel" => {
-                let args = self.bind(span, "Parallel", fields, &[("policy", true), ("children", true)]);
+                let args = self.bind(
+                    span,
+                    "Parallel",
+                    fields,
+                    &[("policy", true), ("children", true)],
+                );
                 let policy = args[0].as_ref().and_then(|p| self.policy(p));
-                let children = args[1].as_ref().map(|c| self.children(c, "Parallel")).unwrap_or_default();
-                NodeAst::Control { op: ControlOp::Parallel(policy?), children }
+                let children = args[1]
+                    .as_ref()
+                    .map(|c| self.children(c, "Parallel"))
+                    .unwrap_or_default();
+                NodeAst::Control {
+                    op: ControlOp::Parallel(policy?),
+                    children,
+                }
             }
             n @ ("Invert" | "ForceSuccess" | "ForceFailure") => {
                 let args = self.bind(span, n, fields, &[("child", true)]);
@@ -545,21 +681,46 @@ impl Decoder<'_> {
                     "ForceSuccess" => DecoratorOp::ForceSuccess,
                     _ => DecoratorOp::ForceFailure,
                 };
-                NodeAst::Decorator { op, arg: None, child: self.boxed(args[0].as_ref())? }
+                NodeAst::Decorator {
+                    op,
+                    arg: None,
+                    child: self.boxed(args[0].as_ref())?,
+                }
             }
             "Timeout" => {
-                let args = self.bind(span, "Timeout", fields, &[("seconds", true), ("child", true)]);
+                let args = self.bind(
+                    span,
+                    "Timeout",
+                    fields,
+                    &[("seconds", true), ("child", true)],
+                );
                 let child = self.boxed(args[1].as_ref())?;
-                NodeAst::Decorator { op: DecoratorOp::Timeout, arg: args[0].clone(), child }
+                NodeAst::Decorator {
+                    op: DecoratorOp::Timeout,
+                    arg: args[0].clone(),
+                    child,
+                }
             }
             "Retry" => {
-                let args = self.bind(span, "Retry", fields, &[("attempts", true), ("child", true)]);
+                let args = self.bind(
+                    span,
+                    "Retry",
+                    fields,
+                    &[("attempts", true), ("child", true)],
+                );
                 let child = self.boxed(args[1].as_ref())?;
-                NodeAst::Decorator { op: DecoratorOp::Retry, arg: args[0].clone(), child }
+                NodeAst::Decorator {
+                    op: DecoratorOp::Retry,
+                    arg: args[0].clone(),
+                    child,
+                }
             }
             "Repeat" => {
                 // `Repeat(body)` repeats forever; `Repeat(count, body)` a number of times.
-                let positional = fields.iter().filter(|f| matches!(f, Field::Positional(_))).count();
+                let positional = fields
+                    .iter()
+                    .filter(|f| matches!(f, Field::Positional(_)))
+                    .count();
                 let all_positional = positional == fields.len();
                 let args = if all_positional && positional == 1 {
                     let a = self.bind(span, "Repeat", fields, &[("body", true)]);
@@ -568,21 +729,37 @@ impl Decoder<'_> {
                     self.bind(span, "Repeat", fields, &[("count", false), ("body", true)])
                 };
                 let child = self.boxed(args[1].as_ref())?;
-                NodeAst::Decorator { op: DecoratorOp::Repeat, arg: args[0].clone(), child }
+                NodeAst::Decorator {
+                    op: DecoratorOp::Repeat,
+                    arg: args[0].clone(),
+                    child,
+                }
             }
             "Until" => {
-                let args = self.bind(span, "Until", fields, &[("body", true), ("condition", true)]);
+                let args = self.bind(
+                    span,
+                    "Until",
+                    fields,
+                    &[("body", true), ("condition", true)],
+                );
                 let body = self.boxed(args[0].as_ref());
                 let condition = self.boxed(args[1].as_ref());
-                NodeAst::Until { body: body?, condition: condition? }
+                NodeAst::Until {
+                    body: body?,
+                    condition: condition?,
+                }
             }
             "Wait" => {
                 let args = self.bind(span, "Wait", fields, &[("seconds", true)]);
-                NodeAst::Wait { seconds: args[0].clone()? }
+                NodeAst::Wait {
+                    seconds: args[0].clone()?,
+                }
             }
             n @ "Skill" => self.leaf(span, n, LeafKind::Skill, fields)?,
             "Condition" => {
-                let named_key = fields.iter().any(|f| matches!(f, Field::Named(n, _) if n.text == "key"));
+                let named_key = fields
+                    .iter()
+                    .any(|f| matches!(f, Field::Named(n, _) if n.text == "key"));
                 if named_key {
                     self.compare(span, fields)?
                 } else {
@@ -591,13 +768,24 @@ impl Decoder<'_> {
             }
             "Set" => {
                 let args = self.bind(span, "Set", fields, &[("key", true), ("value", true)]);
-                NodeAst::Set { key: args[0].clone()?, value: args[1].clone()? }
+                NodeAst::Set {
+                    key: args[0].clone()?,
+                    value: args[1].clone()?,
+                }
             }
             "SubTree" => {
                 let args = self.bind(span, "SubTree", fields, &[("name", true), ("remap", false)]);
                 let (text, name_span) = self.string(args[0].as_ref()?)?;
-                let remap = args[1].as_ref().map(|r| self.named_values(r, "subtree parameters"));
-                NodeAst::SubTree { name: Name { text, span: name_span }, remap: remap.unwrap_or_default() }
+                let remap = args[1]
+                    .as_ref()
+                    .map(|r| self.named_values(r, "subtree parameters"));
+                NodeAst::SubTree {
+                    name: Name {
+                        text,
+                        span: name_span,
+                    },
+                    remap: remap.unwrap_or_default(),
+                }
             }
             "Succeed" => NodeAst::Succeed,
             "Fail" => NodeAst::Fail,
@@ -633,18 +821,32 @@ impl Decoder<'_> {
                     self.file,
                     node.span,
                     format!("unknown parallel policy {}", node.value.describe()),
-                    did_you_mean(text, ["All", "Any", "Race"]).or(Some("the policies are All, Any, Race".into())),
+                    did_you_mean(text, ["All", "Any", "Race"])
+                        .or(Some("the policies are All, Any, Race".into())),
                 );
                 None
             }
         }
     }
 
-    fn leaf(&mut self, span: Span, node: &str, kind: LeafKind, fields: &[Field]) -> Option<NodeAst> {
+    fn leaf(
+        &mut self,
+        span: Span,
+        node: &str,
+        kind: LeafKind,
+        fields: &[Field],
+    ) -> Option<NodeAst> {
         let args = self.bind(span, node, fields, &[("kind", true), ("params", false)]);
         let (text, name_span) = self.string(args[0].as_ref()?)?;
         let params = args[1].as_ref().map(|p| self.params(p)).unwrap_or_default();
-        Some(NodeAst::Leaf { kind, name: Name { text, span: name_span }, params })
+        Some(NodeAst::Leaf {
+            kind,
+            name: Name {
+                text,
+                span: name_span,
+            },
+            params,
+        })
     }
 
     fn compare(&mut self, span: Span, fields: &[Field]) -> Option<NodeAst> {
@@ -654,14 +856,22 @@ impl Decoder<'_> {
         for f in fields {
             let Field::Named(n, v) = f else {
                 let Field::Positional(v) = f else { continue };
-                self.diags.error(self.file, v.span, "a blackboard condition is written `Condition(key: \"k\", gt: 1.0)`");
+                self.diags.error(
+                    self.file,
+                    v.span,
+                    "a blackboard condition is written `Condition(key: \"k\", gt: 1.0)`",
+                );
                 continue;
             };
             if n.text == "key" {
                 key = Some(v.clone());
             } else if let Some((_, op)) = CompareOp::ALL.iter().find(|(name, _)| *name == n.text) {
                 if found.is_some() {
-                    self.diags.error(self.file, n.span, "a blackboard condition has exactly one comparison");
+                    self.diags.error(
+                        self.file,
+                        n.span,
+                        "a blackboard condition has exactly one comparison",
+                    );
                 } else {
                     found = Some((*op, v.clone(), n.span));
                 }
@@ -670,22 +880,38 @@ impl Decoder<'_> {
                     self.file,
                     n.span,
                     format!("unknown comparison `{}`", n.text),
-                    did_you_mean(&n.text, ops.iter().copied()).or(Some(format!("the comparisons are: {}", ops.join(", ")))),
+                    did_you_mean(&n.text, ops.iter().copied())
+                        .or(Some(format!("the comparisons are: {}", ops.join(", ")))),
                 );
             }
         }
         let key = key?;
         let Some((op, value, op_span)) = found else {
-            self.diags.error(self.file, span, "a blackboard condition needs a comparison: eq, ne, lt, le, gt or ge");
+            self.diags.error(
+                self.file,
+                span,
+                "a blackboard condition needs a comparison: eq, ne, lt, le, gt or ge",
+            );
             return None;
         };
-        Some(NodeAst::Compare { key, op, value, op_span })
+        Some(NodeAst::Compare {
+            key,
+            op,
+            value,
+            op_span,
+        })
     }
 }
 
 fn arg_list(spec: &[(&str, bool)]) -> String {
     spec.iter()
-        .map(|(n, req)| if *req { (*n).to_string() } else { format!("{n} (optional)") })
+        .map(|(n, req)| {
+            if *req {
+                (*n).to_string()
+            } else {
+                format!("{n} (optional)")
+            }
+        })
         .collect::<Vec<_>>()
         .join(", ")
 }

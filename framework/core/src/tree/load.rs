@@ -2,7 +2,8 @@
 //! must hold before anything is built or moves.
 
 use super::format::{
-    ControlOp, DecoratorOp, LeafKind, MonitorDef, NodeAst, SubtreeDef, TreeFile, TreeNode, decode_tree_file,
+    ControlOp, DecoratorOp, LeafKind, MonitorDef, NodeAst, SubtreeDef, TreeFile, TreeNode,
+    decode_tree_file,
 };
 use super::params::{Scope, check_params, coerce, literal_of, resolve};
 use crate::diag::{Diagnostics, did_you_mean};
@@ -156,36 +157,70 @@ pub struct LoadOptions {
 
 /// Loads and checks a tree file. Every problem of the file, its includes and its parameters is
 /// returned at once.
-pub fn load_tree(path: &Path, registry: &Registry, options: &LoadOptions) -> Result<LoadedTree, Diagnostics> {
+pub fn load_tree(
+    path: &Path,
+    registry: &Registry,
+    options: &LoadOptions,
+) -> Result<LoadedTree, Diagnostics> {
     let mut diags = Diagnostics::new();
     let mut files = Files::default();
     let root_file: Arc<Path> = Arc::from(path);
-    let Some(main) = files.read(&root_file, None, &mut diags) else { return Err(diags) };
+    let Some(main) = files.read(&root_file, None, &mut diags) else {
+        return Err(diags);
+    };
 
     // Includes, depth first, each file once; a cycle is an error.
     let mut subtrees: HashMap<String, (Arc<Path>, SubtreeDef)> = HashMap::new();
     let mut stack = vec![root_file.clone()];
-    collect_subtrees(&root_file, &main, &mut files, &mut subtrees, &mut stack, &mut diags);
+    collect_subtrees(
+        &root_file,
+        &main,
+        &mut files,
+        &mut subtrees,
+        &mut stack,
+        &mut diags,
+    );
 
     // Tree parameters, then overrides.
     let mut params: Vec<(String, Literal)> = Vec::new();
     for (name, value) in &main.params {
         if !is_param_name(&name.text) {
-            diags.error(&root_file, name.span, format!("`{}` is not a valid parameter name (letters, digits, _)", name.text));
+            diags.error(
+                &root_file,
+                name.span,
+                format!(
+                    "`{}` is not a valid parameter name (letters, digits, _)",
+                    name.text
+                ),
+            );
             continue;
         }
         match literal_of(value) {
             Ok(l) => params.push((name.text.clone(), l)),
-            Err(msg) => diags.error(&root_file, value.span, format!("parameter `{}`: {msg}", name.text)),
+            Err(msg) => diags.error(
+                &root_file,
+                value.span,
+                format!("parameter `{}`: {msg}", name.text),
+            ),
         }
     }
-    let optional = options.optional_overrides.iter().filter(|(n, _)| main.params.iter().any(|(p, _)| &p.text == n));
+    let optional = options
+        .optional_overrides
+        .iter()
+        .filter(|(n, _)| main.params.iter().any(|(p, _)| &p.text == n));
     for (name, text) in options.overrides.iter().chain(optional) {
         let Some(slot) = params.iter_mut().find(|(n, _)| n == name) else {
             diags.general(
                 format!("--set {name}=…: the tree has no parameter `{name}`"),
                 did_you_mean(name, params.iter().map(|(n, _)| n.as_str())).or_else(|| {
-                    Some(format!("its parameters are: {}", params.iter().map(|(n, _)| n.as_str()).collect::<Vec<_>>().join(", ")))
+                    Some(format!(
+                        "its parameters are: {}",
+                        params
+                            .iter()
+                            .map(|(n, _)| n.as_str())
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ))
                 }),
             );
             continue;
@@ -195,7 +230,10 @@ pub fn load_tree(path: &Path, registry: &Registry, options: &LoadOptions) -> Res
         // An override keeps the parameter's type: a number stays a number.
         let ty = match &slot.1 {
             Literal::Number(_) => Some(ParamType::NUMBER),
-            Literal::Integer(_) => Some(ParamType::Integer { min: None, max: None }),
+            Literal::Integer(_) => Some(ParamType::Integer {
+                min: None,
+                max: None,
+            }),
             Literal::Bool(_) => Some(ParamType::Bool),
             Literal::Text(_) => Some(ParamType::Text),
             Literal::Vector(v) => Some(ParamType::Vector(v.len())),
@@ -216,7 +254,10 @@ pub fn load_tree(path: &Path, registry: &Registry, options: &LoadOptions) -> Res
                 *span,
                 format!("required package `{id}` is not available"),
                 did_you_mean(id, ids.iter().copied()).or_else(|| {
-                    Some(format!("available packages: {}; load a plugin with --plugin PATH", ids.join(", ")))
+                    Some(format!(
+                        "available packages: {}; load a plugin with --plugin PATH",
+                        ids.join(", ")
+                    ))
                 }),
             );
         }
@@ -237,11 +278,16 @@ pub fn load_tree(path: &Path, registry: &Registry, options: &LoadOptions) -> Res
     let root = match &main.root {
         Some(r) => x.expand(&root_file, r, &scope, "root", 0),
         None => {
-            x.diags.error(&root_file, Span::default(), "this tree has no `root`");
+            x.diags
+                .error(&root_file, Span::default(), "this tree has no `root`");
             None
         }
     };
-    let monitors: Vec<MonitorPlan> = main.monitors.iter().filter_map(|m| x.monitor(&root_file, m, &scope)).collect();
+    let monitors: Vec<MonitorPlan> = main
+        .monitors
+        .iter()
+        .filter_map(|m| x.monitor(&root_file, m, &scope))
+        .collect();
     let leaves = std::mem::take(&mut x.leaves);
     if let Some(r) = &root {
         check_loops(r, &leaves, &mut diags);
@@ -270,12 +316,21 @@ struct Files {
 }
 
 impl Files {
-    fn read(&mut self, file: &Arc<Path>, from: Option<(&Arc<Path>, Span)>, diags: &mut Diagnostics) -> Option<TreeFile> {
+    fn read(
+        &mut self,
+        file: &Arc<Path>,
+        from: Option<(&Arc<Path>, Span)>,
+        diags: &mut Diagnostics,
+    ) -> Option<TreeFile> {
         let text = match std::fs::read_to_string(file) {
             Ok(t) => t,
             Err(err) => {
                 match from {
-                    Some((parent, span)) => diags.error(parent, span, format!("cannot read included file {}: {err}", file.display())),
+                    Some((parent, span)) => diags.error(
+                        parent,
+                        span,
+                        format!("cannot read included file {}: {err}", file.display()),
+                    ),
                     None => diags.push(crate::diag::Diagnostic {
                         file: Some(file.clone()),
                         pos: Default::default(),
@@ -290,7 +345,12 @@ impl Files {
         match ron_ast::parse(&text) {
             Ok(node) => Some(decode_tree_file(file, &node, diags)),
             Err(e) => {
-                diags.push(crate::diag::Diagnostic { file: Some(file.clone()), pos: e.pos, message: e.message, help: None });
+                diags.push(crate::diag::Diagnostic {
+                    file: Some(file.clone()),
+                    pos: e.pos,
+                    message: e.message,
+                    help: None,
+                });
                 None
             }
         }
@@ -307,7 +367,15 @@ fn collect_subtrees(
 ) {
     for def in &tree.subtrees {
         if let Some((other, _)) = subtrees.get(&def.name.text) {
-            diags.error(file, def.name.span, format!("subtree `{}` is already defined in {}", def.name.text, other.display()));
+            diags.error(
+                file,
+                def.name.span,
+                format!(
+                    "subtree `{}` is already defined in {}",
+                    def.name.text,
+                    other.display()
+                ),
+            );
             continue;
         }
         subtrees.insert(def.name.text.clone(), (file.clone(), def.clone()));
@@ -316,13 +384,19 @@ fn collect_subtrees(
     for (inc, span) in &tree.include {
         let path: Arc<Path> = Arc::from(dir.join(inc).as_path());
         if stack.iter().any(|p| same_file(p, &path)) {
-            diags.error(file, *span, format!("`{inc}` includes itself (through {})", chain(stack)));
+            diags.error(
+                file,
+                *span,
+                format!("`{inc}` includes itself (through {})", chain(stack)),
+            );
             continue;
         }
         if files.seen.iter().any(|p| same_file(p, &path)) {
             continue;
         }
-        let Some(included) = files.read(&path, Some((file, *span)), diags) else { continue };
+        let Some(included) = files.read(&path, Some((file, *span)), diags) else {
+            continue;
+        };
         if included.root.is_some() || !included.monitors.is_empty() || !included.params.is_empty() {
             diags.error(
                 &path,
@@ -344,7 +418,11 @@ fn same_file(a: &Path, b: &Path) -> bool {
 }
 
 fn chain(stack: &[Arc<Path>]) -> String {
-    stack.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(" → ")
+    stack
+        .iter()
+        .map(|p| p.display().to_string())
+        .collect::<Vec<_>>()
+        .join(" → ")
 }
 
 struct Expander<'a> {
@@ -359,19 +437,45 @@ struct Expander<'a> {
 }
 
 impl Expander<'_> {
-    fn node(&self, kind: PlanKind, label: impl Into<String>, file: &Arc<Path>, span: Span) -> PlanNode {
-        PlanNode { kind, label: label.into(), file: file.clone(), span }
+    fn node(
+        &self,
+        kind: PlanKind,
+        label: impl Into<String>,
+        file: &Arc<Path>,
+        span: Span,
+    ) -> PlanNode {
+        PlanNode {
+            kind,
+            label: label.into(),
+            file: file.clone(),
+            span,
+        }
     }
 
-    fn expand(&mut self, file: &Arc<Path>, n: &TreeNode, scope: &Scope, path: &str, depth: usize) -> Option<PlanNode> {
+    fn expand(
+        &mut self,
+        file: &Arc<Path>,
+        n: &TreeNode,
+        scope: &Scope,
+        path: &str,
+        depth: usize,
+    ) -> Option<PlanNode> {
         self.count += 1;
         if depth > MAX_DEPTH {
-            self.diags.error(file, n.span, format!("the tree is nested deeper than {MAX_DEPTH} levels"));
+            self.diags.error(
+                file,
+                n.span,
+                format!("the tree is nested deeper than {MAX_DEPTH} levels"),
+            );
             return None;
         }
         if self.count > MAX_NODES {
             if self.count == MAX_NODES + 1 {
-                self.diags.error(file, n.span, format!("the tree has more than {MAX_NODES} nodes"));
+                self.diags.error(
+                    file,
+                    n.span,
+                    format!("the tree has more than {MAX_NODES} nodes"),
+                );
             }
             return None;
         }
@@ -389,7 +493,9 @@ impl Expander<'_> {
                         file,
                         n.span,
                         format!("`{label}` has no children"),
-                        Some("an empty composite has no meaning: give it at least one child".into()),
+                        Some(
+                            "an empty composite has no meaning: give it at least one child".into(),
+                        ),
                     );
                     return None;
                 }
@@ -405,16 +511,31 @@ impl Expander<'_> {
             }
             NodeAst::Decorator { op, arg, child } => {
                 let label = format!("{op:?}");
-                let arg_value = arg.as_ref().map(|a| (a, resolve(file, a, scope, self.diags)));
+                let arg_value = arg
+                    .as_ref()
+                    .map(|a| (a, resolve(file, a, scope, self.diags)));
                 let child = self.expand(file, child, scope, &format!("{path}/{label}"), depth + 1);
                 let kind = match op {
                     DecoratorOp::Invert | DecoratorOp::ForceSuccess | DecoratorOp::ForceFailure => {
                         PlanKind::Decorator(*op, Box::new(child?))
                     }
                     DecoratorOp::Timeout => {
-                        let secs = self.number_arg(file, arg_value, "Timeout", "seconds", ParamType::Number { min: Some(0.0), max: None })?;
+                        let secs = self.number_arg(
+                            file,
+                            arg_value,
+                            "Timeout",
+                            "seconds",
+                            ParamType::Number {
+                                min: Some(0.0),
+                                max: None,
+                            },
+                        )?;
                         if secs <= 0.0 {
-                            self.diags.error(file, n.span, "`Timeout` needs a positive number of seconds");
+                            self.diags.error(
+                                file,
+                                n.span,
+                                "`Timeout` needs a positive number of seconds",
+                            );
                             return None;
                         }
                         PlanKind::Timeout(secs, Box::new(child?))
@@ -435,35 +556,83 @@ impl Expander<'_> {
             }
             NodeAst::Until { body, condition } => {
                 let b = self.expand(file, body, scope, &format!("{path}/Until"), depth + 1);
-                let c = self.expand(file, condition, scope, &format!("{path}/Until.condition"), depth + 1);
-                Some(self.node(PlanKind::Until(Box::new(b?), Box::new(c?)), "Until", file, n.span))
+                let c = self.expand(
+                    file,
+                    condition,
+                    scope,
+                    &format!("{path}/Until.condition"),
+                    depth + 1,
+                );
+                Some(self.node(
+                    PlanKind::Until(Box::new(b?), Box::new(c?)),
+                    "Until",
+                    file,
+                    n.span,
+                ))
             }
             NodeAst::Wait { seconds } => {
                 let v = resolve(file, seconds, scope, self.diags);
-                let secs = self.number_arg(file, Some((seconds, v)), "Wait", "seconds", ParamType::non_negative())?;
+                let secs = self.number_arg(
+                    file,
+                    Some((seconds, v)),
+                    "Wait",
+                    "seconds",
+                    ParamType::non_negative(),
+                )?;
                 Some(self.node(PlanKind::Wait(secs), format!("Wait({secs}s)"), file, n.span))
             }
             NodeAst::Succeed => Some(self.node(PlanKind::Succeed, "Succeed", file, n.span)),
             NodeAst::Fail => Some(self.node(PlanKind::Fail, "Fail", file, n.span)),
-            NodeAst::Leaf { kind, name, params } => self.leaf(file, n.span, *kind, name, params, scope, path),
-            NodeAst::Compare { key, op, value, op_span } => {
+            NodeAst::Leaf { kind, name, params } => {
+                self.leaf(file, n.span, *kind, name, params, scope, path)
+            }
+            NodeAst::Compare {
+                key,
+                op,
+                value,
+                op_span,
+            } => {
                 let key = self.key(file, key, scope)?;
                 let value = resolve(file, value, scope, self.diags)?;
                 let ordered = !matches!(op, CompareOp::Eq | CompareOp::Ne);
                 if ordered && !matches!(value, Literal::Number(_) | Literal::Integer(_)) {
-                    self.diags.error(file, *op_span, format!("`{}` compares numbers, found {}", op.name(), value.to_ron()));
+                    self.diags.error(
+                        file,
+                        *op_span,
+                        format!("`{}` compares numbers, found {}", op.name(), value.to_ron()),
+                    );
                     return None;
                 }
                 let label = format!("{key} {} {}", op.name(), value.to_ron());
-                Some(self.push_leaf(file, n.span, LeafPlanKind::Compare { key, op: *op, value }, &label, path, vec![]))
+                Some(self.push_leaf(
+                    file,
+                    n.span,
+                    LeafPlanKind::Compare {
+                        key,
+                        op: *op,
+                        value,
+                    },
+                    &label,
+                    path,
+                    vec![],
+                ))
             }
             NodeAst::Set { key, value } => {
                 let key = self.key(file, key, scope)?;
                 let value = resolve(file, value, scope, self.diags)?;
                 let label = format!("Set {key} = {}", value.to_ron());
-                Some(self.push_leaf(file, n.span, LeafPlanKind::Set { key, value }, &label, path, vec![]))
+                Some(self.push_leaf(
+                    file,
+                    n.span,
+                    LeafPlanKind::Set { key, value },
+                    &label,
+                    path,
+                    vec![],
+                ))
             }
-            NodeAst::SubTree { name, remap } => self.subtree(file, n.span, name, remap, scope, path, depth),
+            NodeAst::SubTree { name, remap } => {
+                self.subtree(file, n.span, name, remap, scope, path, depth)
+            }
         }
     }
 
@@ -471,7 +640,14 @@ impl Expander<'_> {
         match resolve(file, key, scope, self.diags)? {
             Literal::Text(s) if !s.is_empty() => Some(s),
             other => {
-                self.diags.error(file, key.span, format!("a blackboard key is a non-empty string, found {}", other.to_ron()));
+                self.diags.error(
+                    file,
+                    key.span,
+                    format!(
+                        "a blackboard key is a non-empty string, found {}",
+                        other.to_ron()
+                    ),
+                );
                 None
             }
         }
@@ -490,25 +666,43 @@ impl Expander<'_> {
             Ok(Literal::Number(x)) => Some(x),
             Ok(_) => None,
             Err(msg) => {
-                self.diags.error(file, n.span, format!("`{node}` {what}: {msg}"));
+                self.diags
+                    .error(file, n.span, format!("`{node}` {what}: {msg}"));
                 None
             }
         }
     }
 
-    fn count_arg(&mut self, file: &Arc<Path>, arg: Option<(&Node, Option<Literal>)>, node: &str, what: &str) -> Option<u32> {
+    fn count_arg(
+        &mut self,
+        file: &Arc<Path>,
+        arg: Option<(&Node, Option<Literal>)>,
+        node: &str,
+        what: &str,
+    ) -> Option<u32> {
         let (n, v) = arg?;
-        match coerce(v?, &ParamType::Integer { min: Some(1), max: Some(u32::MAX as i64) }, None) {
+        match coerce(
+            v?,
+            &ParamType::Integer {
+                min: Some(1),
+                max: Some(u32::MAX as i64),
+            },
+            None,
+        ) {
             Ok(Literal::Integer(k)) => u32::try_from(k).ok(),
             Ok(_) => None,
             Err(msg) => {
-                self.diags.error(file, n.span, format!("`{node}` {what}: {msg}"));
+                self.diags
+                    .error(file, n.span, format!("`{node}` {what}: {msg}"));
                 None
             }
         }
     }
 
-    #[expect(clippy::too_many_arguments, reason = "the expander's recursion state, passed down once")]
+    #[expect(
+        clippy::too_many_arguments,
+        reason = "the expander's recursion state, passed down once"
+    )]
     fn leaf(
         &mut self,
         file: &Arc<Path>,
@@ -558,17 +752,37 @@ impl Expander<'_> {
             self.diags.error_help(
                 file,
                 name.span,
-                format!("`{}` is a {}, not a {word}", entry.spec.name, entry.spec.kind.name()),
+                format!(
+                    "`{}` is a {}, not a {word}",
+                    entry.spec.name,
+                    entry.spec.kind.name()
+                ),
                 Some(hint.into()),
             );
             return None;
         }
         self.check_required(file, name, entry);
-        let (config, values) =
-            check_params(file, span, &entry.spec.name, &entry.spec.params, params, scope, self.backend, self.diags)?;
+        let (config, values) = check_params(
+            file,
+            span,
+            &entry.spec.name,
+            &entry.spec.params,
+            params,
+            scope,
+            self.backend,
+            self.diags,
+        )?;
         let label = super::super::registry::short_name(&entry.spec.name).to_string();
-        let spans = params.iter().map(|(n, v)| (n.text.clone(), v.span)).collect();
-        let kind = LeafPlanKind::Registered { entry: entry.spec.name.clone(), kind: want, config, values };
+        let spans = params
+            .iter()
+            .map(|(n, v)| (n.text.clone(), v.span))
+            .collect();
+        let kind = LeafPlanKind::Registered {
+            entry: entry.spec.name.clone(),
+            kind: want,
+            config,
+            values,
+        };
         Some(self.push_leaf(file, span, kind, &label, path, spans))
     }
 
@@ -578,7 +792,10 @@ impl Expander<'_> {
             self.diags.error_help(
                 file,
                 name.span,
-                format!("`{}` comes from package `{package}`, which this tree does not require", entry.spec.name),
+                format!(
+                    "`{}` comes from package `{package}`, which this tree does not require",
+                    entry.spec.name
+                ),
                 Some(format!("add \"{package}\" to the tree's `requires`")),
             );
         }
@@ -594,11 +811,20 @@ impl Expander<'_> {
         param_spans: Vec<(String, Span)>,
     ) -> PlanNode {
         let index = self.leaves.len();
-        self.leaves.push(LeafPlan { kind, path: format!("{path}/{label}"), file: file.clone(), span, param_spans });
+        self.leaves.push(LeafPlan {
+            kind,
+            path: format!("{path}/{label}"),
+            file: file.clone(),
+            span,
+            param_spans,
+        });
         self.node(PlanKind::Leaf(index), label, file, span)
     }
 
-    #[expect(clippy::too_many_arguments, reason = "the expander's recursion state, passed down once")]
+    #[expect(
+        clippy::too_many_arguments,
+        reason = "the expander's recursion state, passed down once"
+    )]
     fn subtree(
         &mut self,
         file: &Arc<Path>,
@@ -632,7 +858,11 @@ impl Expander<'_> {
             self.diags.error(
                 file,
                 name.span,
-                format!("subtree `{}` includes itself: {}", name.text, cycle.join(" → ")),
+                format!(
+                    "subtree `{}` includes itself: {}",
+                    name.text,
+                    cycle.join(" → ")
+                ),
             );
             return None;
         }
@@ -641,7 +871,11 @@ impl Expander<'_> {
         for (pname, pvalue) in &def.params {
             match literal_of(pvalue) {
                 Ok(l) => inner.push((pname.text.clone(), l)),
-                Err(msg) => self.diags.error(def_file, pvalue.span, format!("parameter `{}`: {msg}", pname.text)),
+                Err(msg) => self.diags.error(
+                    def_file,
+                    pvalue.span,
+                    format!("parameter `{}`: {msg}", pname.text),
+                ),
             }
         }
         for (pname, pvalue) in remap {
@@ -650,12 +884,18 @@ impl Expander<'_> {
                     file,
                     pname.span,
                     format!("subtree `{}` has no parameter `{}`", name.text, pname.text),
-                    did_you_mean(&pname.text, inner.iter().map(|(n, _)| n.as_str())).or_else(|| {
-                        Some(format!(
-                            "its parameters are: {}",
-                            inner.iter().map(|(n, _)| n.as_str()).collect::<Vec<_>>().join(", ")
-                        ))
-                    }),
+                    did_you_mean(&pname.text, inner.iter().map(|(n, _)| n.as_str())).or_else(
+                        || {
+                            Some(format!(
+                                "its parameters are: {}",
+                                inner
+                                    .iter()
+                                    .map(|(n, _)| n.as_str())
+                                    .collect::<Vec<_>>()
+                                    .join(", ")
+                            ))
+                        },
+                    ),
                 );
                 continue;
             };
@@ -664,20 +904,41 @@ impl Expander<'_> {
             }
         }
         // Unresolved names inside the subtree fall back to the tree's parameters.
-        let root_scope = Scope { layers: scope.layers.last().cloned().into_iter().collect() };
+        let root_scope = Scope {
+            layers: scope.layers.last().cloned().into_iter().collect(),
+        };
         let inner_scope = root_scope.with_inner(inner);
         self.stack.push(name.text.clone());
-        let body = self.expand(def_file, &def.root, &inner_scope, &format!("{path}/{}", name.text), depth + 1);
+        let body = self.expand(
+            def_file,
+            &def.root,
+            &inner_scope,
+            &format!("{path}/{}", name.text),
+            depth + 1,
+        );
         self.stack.pop();
         let label = format!("SubTree {}", name.text);
-        Some(self.node(PlanKind::SubTree(name.text.clone(), Box::new(body?)), label, file, span))
+        Some(self.node(
+            PlanKind::SubTree(name.text.clone(), Box::new(body?)),
+            label,
+            file,
+            span,
+        ))
     }
 
     fn monitor(&mut self, file: &Arc<Path>, m: &MonitorDef, scope: &Scope) -> Option<MonitorPlan> {
         let entry = match self.registry.lookup(&m.kind.text) {
             Ok(e) if e.spec.kind == NodeKind::Monitor => e,
             Ok(e) => {
-                self.diags.error(file, m.kind.span, format!("`{}` is a {}, not a monitor", e.spec.name, e.spec.kind.name()));
+                self.diags.error(
+                    file,
+                    m.kind.span,
+                    format!(
+                        "`{}` is a {}, not a monitor",
+                        e.spec.name,
+                        e.spec.kind.name()
+                    ),
+                );
                 return None;
             }
             Err(LookupError::NotFound { hint }) => {
@@ -691,18 +952,36 @@ impl Expander<'_> {
                 return None;
             }
             Err(LookupError::Ambiguous(all)) => {
-                self.diags.error_help(file, m.kind.span, format!("`{}` is ambiguous", m.kind.text), Some(format!("write one of: {}", all.join(", "))));
+                self.diags.error_help(
+                    file,
+                    m.kind.span,
+                    format!("`{}` is ambiguous", m.kind.text),
+                    Some(format!("write one of: {}", all.join(", "))),
+                );
                 return None;
             }
         };
         self.check_required(file, &m.kind, entry);
-        let (config, _) = check_params(file, m.span, &entry.spec.name, &entry.spec.params, &m.params, scope, self.backend, self.diags)?;
+        let (config, _) = check_params(
+            file,
+            m.span,
+            &entry.spec.name,
+            &entry.spec.params,
+            &m.params,
+            scope,
+            self.backend,
+            self.diags,
+        )?;
         Some(MonitorPlan {
             entry: entry.spec.name.clone(),
             config,
             file: file.clone(),
             span: m.span,
-            param_spans: m.params.iter().map(|(n, v)| (n.text.clone(), v.span)).collect(),
+            param_spans: m
+                .params
+                .iter()
+                .map(|(n, v)| (n.text.clone(), v.span))
+                .collect(),
         })
     }
 }
@@ -719,7 +998,10 @@ pub fn can_take_time(n: &PlanNode, leaves: Option<&[LeafPlan]>) -> bool {
         PlanKind::Until(b, c) => can_take_time(b, leaves) || can_take_time(c, leaves),
         PlanKind::Wait(s) => *s > 0.0,
         PlanKind::Leaf(i) => match leaves.and_then(|l| l.get(*i)) {
-            Some(LeafPlan { kind: LeafPlanKind::Registered { kind, .. }, .. }) => *kind == NodeKind::Skill,
+            Some(LeafPlan {
+                kind: LeafPlanKind::Registered { kind, .. },
+                ..
+            }) => *kind == NodeKind::Skill,
             Some(_) => false,
             None => true,
         },

@@ -16,7 +16,9 @@ pub struct Scope {
 impl Scope {
     /// A scope of the tree's parameters.
     pub fn root(params: Vec<(String, Literal)>) -> Self {
-        Scope { layers: vec![params] }
+        Scope {
+            layers: vec![params],
+        }
     }
 
     /// This scope with an inner layer in front.
@@ -28,7 +30,9 @@ impl Scope {
 
     /// The value of `name`.
     pub fn get(&self, name: &str) -> Option<&Literal> {
-        self.layers.iter().find_map(|l| l.iter().find(|(n, _)| n == name).map(|(_, v)| v))
+        self.layers
+            .iter()
+            .find_map(|l| l.iter().find(|(n, _)| n == name).map(|(_, v)| v))
     }
 
     fn names(&self) -> impl Iterator<Item = &str> {
@@ -52,7 +56,12 @@ pub fn literal_of(node: &Node) -> Result<Literal, String> {
                 match &n.value {
                     Ron::Int(i) => v.push(*i as f64),
                     Ron::Float(x) => v.push(*x),
-                    other => return Err(format!("expected numbers in the tuple, found {}", other.describe())),
+                    other => {
+                        return Err(format!(
+                            "expected numbers in the tuple, found {}",
+                            other.describe()
+                        ));
+                    }
                 }
             }
             Ok(Literal::Vector(v))
@@ -63,18 +72,31 @@ pub fn literal_of(node: &Node) -> Result<Literal, String> {
                 match &n.value {
                     Ron::Int(i) => v.push(*i as f64),
                     Ron::Float(x) => v.push(*x),
-                    other => return Err(format!("expected numbers in the list, found {}", other.describe())),
+                    other => {
+                        return Err(format!(
+                            "expected numbers in the list, found {}",
+                            other.describe()
+                        ));
+                    }
                 }
             }
             Ok(Literal::Vector(v))
         }
-        other => Err(format!("expected a number, string, bool or tuple of numbers, found {}", other.describe())),
+        other => Err(format!(
+            "expected a number, string, bool or tuple of numbers, found {}",
+            other.describe()
+        )),
     }
 }
 
 /// Resolves a value: `"$name"` is the parameter's value, `"-$name"` its negation, and `$name` inside a
 /// longer string is replaced by the parameter's text (`"foods/$food.ron"`); `$$` is a literal `$`.
-pub fn resolve(file: &Arc<Path>, node: &Node, scope: &Scope, diags: &mut Diagnostics) -> Option<Literal> {
+pub fn resolve(
+    file: &Arc<Path>,
+    node: &Node,
+    scope: &Scope,
+    diags: &mut Diagnostics,
+) -> Option<Literal> {
     let Ron::Str(s) = &node.value else {
         return match literal_of(node) {
             Ok(l) => Some(l),
@@ -116,7 +138,14 @@ pub fn resolve(file: &Arc<Path>, node: &Node, scope: &Scope, diags: &mut Diagnos
             Literal::Number(v) => Some(Literal::Number(-v)),
             Literal::Integer(v) => Some(Literal::Integer(-v)),
             other => {
-                diags.error(file, node.span, format!("`-${name}` negates a number, but `${name}` is {}", other.to_ron()));
+                diags.error(
+                    file,
+                    node.span,
+                    format!(
+                        "`-${name}` negates a number, but `${name}` is {}",
+                        other.to_ron()
+                    ),
+                );
                 None
             }
         };
@@ -145,7 +174,11 @@ pub fn resolve(file: &Arc<Path>, node: &Node, scope: &Scope, diags: &mut Diagnos
             }
         }
         if name.is_empty() {
-            diags.error(file, node.span, "a `$` must be followed by a parameter name (write `$$` for a dollar sign)");
+            diags.error(
+                file,
+                node.span,
+                "a `$` must be followed by a parameter name (write `$$` for a dollar sign)",
+            );
             ok = false;
             continue;
         }
@@ -155,7 +188,11 @@ pub fn resolve(file: &Arc<Path>, node: &Node, scope: &Scope, diags: &mut Diagnos
             Some(Literal::Integer(v)) => out.push_str(&v.to_string()),
             Some(Literal::Bool(v)) => out.push_str(&v.to_string()),
             Some(Literal::Vector(_)) => {
-                diags.error(file, node.span, format!("`${name}` is a vector and cannot be put inside a string"));
+                diags.error(
+                    file,
+                    node.span,
+                    format!("`${name}` is a vector and cannot be put inside a string"),
+                );
                 ok = false;
             }
             None => ok = false,
@@ -166,12 +203,17 @@ pub fn resolve(file: &Arc<Path>, node: &Node, scope: &Scope, diags: &mut Diagnos
 
 fn whole_reference(s: &str) -> Option<&str> {
     let name = s.strip_prefix('$')?;
-    (!name.is_empty() && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')).then_some(name)
+    (!name.is_empty() && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_'))
+        .then_some(name)
 }
 
 /// Checks a literal against a parameter type, converting where the meaning is the same (an integer
 /// where a number is expected, a whole number where an integer is).
-pub fn coerce(value: Literal, ty: &ParamType, backend: Option<&BackendInfo>) -> Result<Literal, String> {
+pub fn coerce(
+    value: Literal,
+    ty: &ParamType,
+    backend: Option<&BackendInfo>,
+) -> Result<Literal, String> {
     let shown = value.to_ron();
     let wrong = |what: &str| Err(format!("expected {what}, found {shown}"));
     match ty {
@@ -185,7 +227,10 @@ pub fn coerce(value: Literal, ty: &ParamType, backend: Option<&BackendInfo>) -> 
                 return Err(format!("expected a finite number, found {shown}"));
             }
             if min.is_some_and(|m| v < m) || max.is_some_and(|m| v > m) {
-                return Err(format!("{shown} is out of range: expected {}", ty.describe()));
+                return Err(format!(
+                    "{shown} is out of range: expected {}",
+                    ty.describe()
+                ));
             }
             Ok(Literal::Number(v))
         }
@@ -196,7 +241,10 @@ pub fn coerce(value: Literal, ty: &ParamType, backend: Option<&BackendInfo>) -> 
                 _ => return wrong("an integer"),
             };
             if min.is_some_and(|m| v < m) || max.is_some_and(|m| v > m) {
-                return Err(format!("{shown} is out of range: expected {}", ty.describe()));
+                return Err(format!(
+                    "{shown} is out of range: expected {}",
+                    ty.describe()
+                ));
             }
             Ok(Literal::Integer(v))
         }
@@ -205,7 +253,9 @@ pub fn coerce(value: Literal, ty: &ParamType, backend: Option<&BackendInfo>) -> 
             _ => wrong("`true` or `false`"),
         },
         ParamType::Text | ParamType::Path | ParamType::Key | ParamType::Event => match value {
-            Literal::Text(ref s) if matches!(ty, ParamType::Key | ParamType::Event) && s.is_empty() => {
+            Literal::Text(ref s)
+                if matches!(ty, ParamType::Key | ParamType::Event) && s.is_empty() =>
+            {
                 wrong("a non-empty name")
             }
             Literal::Text(_) => Ok(value),
@@ -216,13 +266,17 @@ pub fn coerce(value: Literal, ty: &ParamType, backend: Option<&BackendInfo>) -> 
             Literal::Text(ref s) => Err(format!(
                 "`{s}` is not one of {}{}",
                 choices.join(", "),
-                did_you_mean(s, choices.iter().map(String::as_str)).map(|h| format!("; {h}")).unwrap_or_default()
+                did_you_mean(s, choices.iter().map(String::as_str))
+                    .map(|h| format!("; {h}"))
+                    .unwrap_or_default()
             )),
             _ => wrong(&format!("one of {}", choices.join(", "))),
         },
         ParamType::Vector(n) => match value {
             Literal::Vector(ref v) if v.len() == *n && v.iter().all(|x| x.is_finite()) => Ok(value),
-            Literal::Vector(ref v) if v.len() == *n => Err(format!("expected finite numbers, found {shown}")),
+            Literal::Vector(ref v) if v.len() == *n => {
+                Err(format!("expected finite numbers, found {shown}"))
+            }
             _ => wrong(&format!("a tuple of {n} numbers")),
         },
         ParamType::Arm => match value {
@@ -245,7 +299,10 @@ pub fn coerce(value: Literal, ty: &ParamType, backend: Option<&BackendInfo>) -> 
 
 /// Checks a node's given parameters against its schema and returns the complete parameters as RON
 /// text `(name: value, …)`, defaults included. Every problem goes to `diags`.
-#[expect(clippy::too_many_arguments, reason = "one call site; grouping these would only add a struct")]
+#[expect(
+    clippy::too_many_arguments,
+    reason = "one call site; grouping these would only add a struct"
+)]
 pub fn check_params(
     file: &Arc<Path>,
     node_span: Span,
@@ -275,10 +332,16 @@ pub fn check_params(
             );
             continue;
         };
-        let Some(lit) = resolve(file, value, scope, diags) else { continue };
+        let Some(lit) = resolve(file, value, scope, diags) else {
+            continue;
+        };
         match coerce(lit, &spec.ty, backend) {
             Ok(v) => values.push((spec.name.clone(), v)),
-            Err(msg) => diags.error(file, value.span, format!("parameter `{}` of `{node_name}`: {msg}", spec.name)),
+            Err(msg) => diags.error(
+                file,
+                value.span,
+                format!("parameter `{}` of `{node_name}`: {msg}", spec.name),
+            ),
         }
     }
     for spec in specs {
@@ -291,7 +354,12 @@ pub fn check_params(
             None => diags.error(
                 file,
                 node_span,
-                format!("`{node_name}` needs parameter `{}` ({}): {}", spec.name, spec.ty.describe(), spec.doc),
+                format!(
+                    "`{node_name}` needs parameter `{}` ({}): {}",
+                    spec.name,
+                    spec.ty.describe(),
+                    spec.doc
+                ),
             ),
         }
     }
@@ -308,7 +376,10 @@ pub fn check_params(
 /// RON string, numbers as numbers, vectors as tuples. It enables RON's `implicit_some`, so that an
 /// omittable parameter maps to an `Option` field without `Some(…)` around its value.
 pub fn config_ron(values: &[(String, Literal)]) -> String {
-    let parts: Vec<String> = values.iter().map(|(n, v)| format!("{n}: {}", v.to_ron())).collect();
+    let parts: Vec<String> = values
+        .iter()
+        .map(|(n, v)| format!("{n}: {}", v.to_ron()))
+        .collect();
     format!("#![enable(implicit_some)]\n({})", parts.join(", "))
 }
 
@@ -328,25 +399,41 @@ mod tests {
             ("food".into(), Literal::Text("carrot".into())),
         ]);
         let mut d = Diagnostics::new();
-        let get = |s: &str, d: &mut Diagnostics| resolve(&file(), &parse(s).expect("ron"), &scope, d);
+        let get =
+            |s: &str, d: &mut Diagnostics| resolve(&file(), &parse(s).expect("ron"), &scope, d);
         assert_eq!(get("\"$t\"", &mut d), Some(Literal::Number(0.01)));
         assert_eq!(get("\"-$t\"", &mut d), Some(Literal::Number(-0.01)));
-        assert_eq!(get("\"foods/$food.ron\"", &mut d), Some(Literal::Text("foods/carrot.ron".into())));
+        assert_eq!(
+            get("\"foods/$food.ron\"", &mut d),
+            Some(Literal::Text("foods/carrot.ron".into()))
+        );
         assert_eq!(get("\"$$5\"", &mut d), Some(Literal::Text("$5".into())));
         assert!(d.is_empty());
         assert_eq!(get("\"$fod\"", &mut d), None);
         let msg = d.iter().next().map(|x| x.to_string()).unwrap_or_default();
-        assert!(msg.contains("unknown parameter `$fod`") && msg.contains("did you mean `food`"), "{msg}");
+        assert!(
+            msg.contains("unknown parameter `$fod`") && msg.contains("did you mean `food`"),
+            "{msg}"
+        );
     }
 
     #[test]
     fn coercion_accepts_same_meaning_and_refuses_the_rest() {
         let num = ParamType::range(0.0, 1.0);
-        assert_eq!(coerce(Literal::Integer(1), &num, None), Ok(Literal::Number(1.0)));
+        assert_eq!(
+            coerce(Literal::Integer(1), &num, None),
+            Ok(Literal::Number(1.0))
+        );
         assert!(coerce(Literal::Number(1.5), &num, None).is_err());
         assert!(coerce(Literal::Text("fast".into()), &num, None).is_err());
-        let int = ParamType::Integer { min: Some(1), max: None };
-        assert_eq!(coerce(Literal::Number(3.0), &int, None), Ok(Literal::Integer(3)));
+        let int = ParamType::Integer {
+            min: Some(1),
+            max: None,
+        };
+        assert_eq!(
+            coerce(Literal::Number(3.0), &int, None),
+            Ok(Literal::Integer(3))
+        );
         assert!(coerce(Literal::Number(2.5), &int, None).is_err());
         assert!(coerce(Literal::Integer(0), &int, None).is_err());
         assert!(coerce(Literal::Vector(vec![0.0, 1.0]), &ParamType::Vector(3), None).is_err());
