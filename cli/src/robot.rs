@@ -65,7 +65,7 @@ pub fn open(request: &RobotRequest) -> Result<Robot, CliError> {
             };
             let sim = SimBackend::from_setup_file_with(path, &options)
                 .map_err(|e| CliError::BadInput(e.to_string()))?;
-            let safety = SafetyLimits::default(); // SAFETY-FROM-SETUP
+            let safety = sim.setup().safety.clone();
             safety
                 .validate()
                 .map_err(|e| CliError::BadInput(format!("{}: {e}", path.display())))?;

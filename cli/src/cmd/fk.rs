@@ -9,7 +9,12 @@ pub struct Args {
     /// The URDF file.
     pub urdf: PathBuf,
     /// Joint values (rad or m), comma separated, base to tip: `--q 0,-0.785,0,-2.356,0,1.571,0.785`.
-    #[arg(long, value_delimiter = ',', allow_hyphen_values = true, required = true)]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        allow_hyphen_values = true,
+        required = true
+    )]
     pub q: Vec<f64>,
     /// The link whose pose is printed; the last link of the URDF when left out.
     #[arg(long)]
@@ -25,11 +30,9 @@ pub fn run(args: Args) -> CliResult {
     let model = sous_kinematics::RobotModel::from_urdf_file(&args.urdf).map_err(bad)?;
     let link = match args.link {
         Some(l) => l,
-        None => model
-            .links()
-            .last()
-            .cloned()
-            .ok_or_else(|| CliError::BadInput(format!("{}: the URDF has no links", args.urdf.display())))?,
+        None => model.links().last().cloned().ok_or_else(|| {
+            CliError::BadInput(format!("{}: the URDF has no links", args.urdf.display()))
+        })?,
     };
     let chain = match &args.base {
         Some(b) => model.chain(b, &link),
@@ -39,15 +42,20 @@ pub fn run(args: Args) -> CliResult {
     let pose = chain.fk(&args.q).map_err(bad)?;
     let r = pose.rotation.to_rotation_matrix();
     let p = pose.translation.vector;
-    let out = serde_json::json!({
-        "link": link,
-        "xyz": [p.x, p.y, p.z],
-        "R": [
-            [r[(0, 0)], r[(0, 1)], r[(0, 2)]],
-            [r[(1, 0)], r[(1, 1)], r[(1, 2)]],
-            [r[(2, 0)], r[(2, 1)], r[(2, 2)]],
-        ],
-    });
+    #[derive(serde::Serialize)]
+    struct Out<'a> {
+        link: &'a str,
+        xyz: [f64; 3],
+        #[serde(rename = "R")]
+        r: [[f64; 3]; 3],
+    }
+    let row = |i: usize| [r[(i, 0)], r[(i, 1)], r[(i, 2)]];
+    let out = serde_json::to_string(&Out {
+        link: &link,
+        xyz: [p.x, p.y, p.z],
+        r: [row(0), row(1), row(2)],
+    })
+    .map_err(|e| CliError::Failed(e.to_string()))?;
     println!("{out}");
     Ok(())
 }

@@ -646,14 +646,16 @@ impl Engine {
     }
 }
 
-/// Holds each arm still at its measured pose.
+/// Holds each arm still at its measured pose: the target becomes where the tool is, the push stops,
+/// and stiffness and gripper stay as they were (a tong that holds the food keeps holding it).
 pub fn hold_arms(arms: &[usize], obs: &Observation, commands: &mut ArmCommands) {
     for &arm in arms {
         if let Some(state) = obs.arms.get(arm) {
-            let keep = commands.get(arm).map(|c| c.stiffness);
             let mut hold = ArmCommand::hold(state.pose);
-            if let Some(k) = keep {
-                hold.stiffness = k;
+            if let Some(previous) = commands.get(arm) {
+                hold.stiffness = previous.stiffness;
+                hold.damping_ratio = previous.damping_ratio;
+                hold.gripper = previous.gripper;
             }
             // The arm index came from the backend's own list, so the slot exists.
             let _ = commands.set(arm, hold);

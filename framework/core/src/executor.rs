@@ -419,13 +419,8 @@ impl<'o, B: Backend> Executor<'o, B> {
         self.tree.engine.clear_transitions();
         self.halt_everything(t);
         // Hold every arm where it is, whatever the tree commanded.
-        let holds: Vec<ArmCommand> = self
-            .obs
-            .arms
-            .iter()
-            .map(|a| ArmCommand::hold(a.pose))
-            .collect();
-        self.commands = ArmCommands::new(holds);
+        let every_arm: Vec<usize> = (0..self.obs.arms.len()).collect();
+        crate::engine::hold_arms(&every_arm, &self.obs, &mut self.commands);
         if self.commands.as_slice().iter().all(ArmCommand::is_valid) {
             // The backend may have failed; a hold that cannot be sent leaves the robot's own stop in force.
             let _ = self.backend.step(self.commands.as_slice());

@@ -129,15 +129,16 @@ impl Envelope {
                 ));
             }
             let mut p = cmd.target.translation.vector;
+            let measured = obs.arms.get(i).map(|a| a.pose.translation.vector);
+            // Holding still where the arm is is always allowed, wherever it is: it needs no speed
+            // limit and no workspace clamp, and the next target is measured from there (as is the
+            // first target of a run).
+            let holding = measured == Some(p);
             let clamped = p.zip_zip_map(&lo, &hi, |v, l, h| v.clamp(l, h));
-            if clamped != p {
+            if clamped != p && !holding {
                 self.adjusted.workspace += 1;
                 p = clamped;
             }
-            let measured = obs.arms.get(i).map(|a| a.pose.translation.vector);
-            // Holding still where the arm is needs no speed limit, and the next target is measured
-            // from there; so is the first target of a run.
-            let holding = measured == Some(p);
             let from = if holding {
                 None
             } else {
