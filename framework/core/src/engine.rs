@@ -135,6 +135,20 @@ pub struct Cycle<'a> {
     pub commands: &'a mut ArmCommands,
 }
 
+impl Cycle<'_> {
+    /// The context a leaf sees, with events visible from `scope_start`.
+    fn context(&mut self, scope_start: f64) -> TickContext<'_> {
+        TickContext {
+            t: self.t,
+            dt: self.dt,
+            scope_start,
+            obs: self.obs,
+            blackboard: self.blackboard,
+            commands: self.commands,
+        }
+    }
+}
+
 #[derive(Debug)]
 struct LeafSlot {
     node: LeafNode,
@@ -393,61 +407,8 @@ impl Engine {
                 }
                 s
             }
-            Op::Retry(attempts) => {
-                if !self.state[i].running {
-                    self.state[i].running = true;
-                    self.state[i].count = 0;
-                    self.state[i].t0 = c.t;
-                }
-                loop {
-                    let s = self.tick_node(self.child(id, 0), c, self.state[i].t0);
-                    match s {
-                        Status::Running => return s,
-                        Status::Success => {
-                            self.state[i].running = false;
-                            return s;
-                        }
-                        Status::Failure => {
-                            self.state[i].count += 1;
-                            if self.state[i].count >= attempts {
-                                self.state[i].running = false;
-                                return s;
-                            }
-                            self.state[i].t0 = c.t;
-                        }
-                    }
-                }
-            }
-            Op::Repeat(times) => {
-                if !self.state[i].running {
-                    self.state[i].running = true;
-                    self.state[i].count = 0;
-                    self.state[i].t0 = c.t;
-                }
-                loop {
-                    let s = self.tick_node(self.child(id, 0), c, self.state[i].t0);
-                    match s {
-                        Status::Running => return s,
-                        Status::Failure => {
-                            self.state[i].running = false;
-                            return s;
-                        }
-                        Status::Success => {
-                            self.state[i].count = self.state[i].count.saturating_add(1);
-                            self.state[i].t0 = c.t;
-                            match times {
-                                Some(n) if self.state[i].count >= n => {
-                                    self.state[i].running = false;
-                                    return Status::Success;
-                                }
-                                Some(_) => {}
-                                // Without a count, at most one repetition per cycle.
-                                None => return Status::Running,
-                            }
-                        }
-                    }
-                }
-            }
+            Op::Retry(attempts) => self.tick_loop(id, c, Status::Failure, Some(attempts)),
+            Op::Repeat(times) => self.tick_loop(id, c, Status::Success, times),
             Op::Until => {
                 if !self.state[i].running {
                     self.state[i].running = true;
@@ -481,6 +442,42 @@ impl Engine {
             }
             Op::Succeed => Status::Success,
             Op::Fail => Status::Failure,
+        }
+    }
+
+    /// `Retry` (again after a Failure) and `Repeat` (again after a Success): the next attempt starts
+    /// in the cycle the previous one ended, up to `limit` runs; without a limit, one run per cycle.
+    fn tick_loop(
+        &mut self,
+        id: u32,
+        c: &mut Cycle<'_>,
+        again_on: Status,
+        limit: Option<u32>,
+    ) -> Status {
+        let i = id as usize;
+        if !self.state[i].running {
+            self.state[i].running = true;
+            self.state[i].count = 0;
+            self.state[i].t0 = c.t;
+        }
+        loop {
+            let s = self.tick_node(self.child(id, 0), c, self.state[i].t0);
+            if s != again_on {
+                if s != Status::Running {
+                    self.state[i].running = false;
+                }
+                return s;
+            }
+            self.state[i].count = self.state[i].count.saturating_add(1);
+            self.state[i].t0 = c.t;
+            match limit {
+                Some(n) if self.state[i].count >= n => {
+                    self.state[i].running = false;
+                    return s;
+                }
+                Some(_) => {}
+                None => return Status::Running,
+            }
         }
     }
 
@@ -543,22 +540,16 @@ impl Engine {
 
     fn tick_leaf(&mut self, id: u32, leaf: u32, c: &mut Cycle<'_>, scope: f64) -> Status {
         let first = !self.state[id as usize].running;
+        let t = c.t;
         let slot = &mut self.leaves[leaf as usize];
-        let mut ctx = TickContext {
-            t: c.t,
-            dt: c.dt,
-            scope_start: scope,
-            obs: c.obs,
-            blackboard: c.blackboard,
-            commands: c.commands,
-        };
+        let mut ctx = c.context(scope);
         let result: Result<Status, NodeError> = match &mut slot.node {
             LeafNode::Skill(skill) => {
                 let started = if first {
                     self.transitions.push(Transition {
                         leaf,
                         kind: TransitionKind::Started,
-                        t: c.t,
+                        t,
                     });
                     skill.start(&mut ctx)
                 } else {
@@ -621,15 +612,7 @@ impl Engine {
         if let Op::Leaf(leaf) = node.op {
             let slot = &mut self.leaves[leaf as usize];
             if let LeafNode::Skill(skill) = &mut slot.node {
-                let mut ctx = TickContext {
-                    t: c.t,
-                    dt: c.dt,
-                    scope_start: c.t,
-                    obs: c.obs,
-                    blackboard: c.blackboard,
-                    commands: c.commands,
-                };
-                skill.halt(&mut ctx);
+                skill.halt(&mut c.context(c.t));
                 hold_arms(skill.arms(), c.obs, c.commands);
                 self.halts += 1;
                 self.transitions.push(Transition {
