@@ -12,7 +12,11 @@ pub fn registry(plugins: &[PathBuf]) -> Result<Registry, CliError> {
     let builtin = |id: &str| Origin::Builtin {
         package: id.to_string(),
     };
-    let packages: [&dyn Package; 1] = [&sous_slice_dmp::skill::DmpPackage];
+    let packages: [&dyn Package; 3] = [
+        &sous_slice_dmp::skill::DmpPackage,
+        &sous_skills_motion::MotionPackage,
+        &sous_monitors_force::ForcePackage,
+    ];
     for p in packages {
         registry
             .add_package(p, builtin(p.id()))

@@ -8,6 +8,7 @@
 
 mod bonsai;
 mod cli;
+mod cutting;
 mod engine;
 mod malformed;
 mod plugins;

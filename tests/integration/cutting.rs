@@ -1,0 +1,254 @@
+//! The cutting trees on the simulator: `trees/cut.ron` cuts slices of the requested thickness, an
+//! uncuttable food stops with a clear failure below the safety limit, and the failure branches run
+//! when the simulator produces their fault.
+
+use sous_api::{Backend, Package};
+use sous_framework::build::build_tree;
+use sous_framework::engine::TransitionKind;
+use sous_framework::executor::{Executor, Progress, RunOptions, RunReport, RunStatus};
+use sous_framework::{LoadOptions, Origin, Registry, load_tree};
+use sous_sim::{SimBackend, SimOptions};
+use std::path::{Path, PathBuf};
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn registry() -> Registry {
+    let mut r = Registry::with_core();
+    let packages: [&dyn Package; 3] = [
+        &sous_slice_dmp::skill::DmpPackage,
+        &sous_skills_motion::MotionPackage,
+        &sous_monitors_force::ForcePackage,
+    ];
+    for p in packages {
+        r.add_package(
+            p,
+            Origin::Builtin {
+                package: p.id().to_string(),
+            },
+        )
+        .unwrap();
+    }
+    r
+}
+
+/// Runs `tree` (relative to the repository) on the simulator with `food` and `seed`; `each` sees every
+/// cycle's simulator, time and blackboard. Returns the report, the simulator and the paths of the
+/// leaves that started, in order.
+pub fn run_tree(
+    tree: &str,
+    food: &str,
+    seed: u64,
+    overrides: &[(&str, &str)],
+    mut each: impl FnMut(&SimBackend, f64, &sous_api::Blackboard),
+) -> (RunReport, SimBackend, Vec<String>) {
+    let sim = SimBackend::from_setup_file_with(
+        root().join("robots/sim.ron"),
+        &SimOptions {
+            seed,
+            food: Some(food.into()),
+            no_audio: true,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let info = sim.info().clone();
+    // The limits the robot's setup file states, as `sous run` uses them.
+    let safety = sim.setup().safety.clone();
+    let reg = registry();
+    let mut ov: Vec<(String, String)> = overrides
+        .iter()
+        .map(|(a, b)| (a.to_string(), b.to_string()))
+        .collect();
+    ov.push(("food".into(), food.into()));
+    let options = LoadOptions {
+        overrides: ov,
+        backend: Some(info.clone()),
+        ..Default::default()
+    };
+    let loaded = load_tree(&root().join(tree), &reg, &options).unwrap_or_else(|d| panic!("{d}"));
+    let built = build_tree(&loaded, &reg, &info, &root()).unwrap_or_else(|d| panic!("{d}"));
+    let paths = loaded.leaves.iter().map(|l| l.path.clone()).collect();
+    let started = std::cell::RefCell::new(Vec::new());
+    let mut ex = Executor::new(
+        sim,
+        built,
+        paths,
+        RunOptions {
+            max_time: 240.0,
+            safety,
+        },
+    )
+    .unwrap()
+    .with_observer(|p| {
+        if let Progress::Leaf {
+            transition, path, ..
+        } = p
+            && transition.kind == TransitionKind::Started
+        {
+            started.borrow_mut().push(path.to_string());
+        }
+    });
+    while ex.step().is_none() {
+        each(ex.backend(), ex.backend().now(), ex.blackboard());
+    }
+    let (report, sim) = ex.into_report();
+    (report, sim, started.into_inner())
+}
+
+fn sous(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_sous"))
+        .current_dir(root())
+        .args(args)
+        .output()
+        .expect("sous runs")
+}
+
+fn summary(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+#[test]
+fn cut_ron_cuts_three_cucumber_slices_of_the_requested_thickness() {
+    let out = crate::support::scratch().join("s.json");
+    let o = sous(&[
+        "run",
+        "trees/cut.ron",
+        "--robot",
+        "robots/sim.ron",
+        "--food",
+        "cucumber",
+        "--slices",
+        "3",
+        "--seed",
+        "1",
+        "--summary",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    let s = summary(&out);
+    let slices: Vec<f64> = s["slices"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x["thickness_m"].as_f64().unwrap())
+        .collect();
+    assert_eq!(slices.len(), 3, "{slices:?}");
+    for t in &slices {
+        assert!(
+            (t - 0.01).abs() <= 0.002,
+            "slice of {:.2} mm: {slices:?}",
+            t * 1e3
+        );
+    }
+    assert!(s["safety_stops"].as_array().unwrap().is_empty());
+}
+
+#[test]
+fn an_uncuttable_food_stops_with_a_clear_failure_below_the_safety_limit() {
+    let out = crate::support::scratch().join("s.json");
+    let o = sous(&[
+        "run",
+        "trees/cut.ron",
+        "--robot",
+        "robots/sim.ron",
+        "--food",
+        "corn",
+        "--slices",
+        "3",
+        "--seed",
+        "1",
+        "--summary",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("the food does not give, it cannot be cut with this knife"),
+        "{err}"
+    );
+    let s = summary(&out);
+    assert_eq!(s["status"], "failure");
+    assert!(
+        s["safety_stops"].as_array().unwrap().is_empty(),
+        "{:?}",
+        s["safety_stops"]
+    );
+    assert!(s["slices"].as_array().unwrap().is_empty());
+    let peak = s["peak_force_n"]["knife"].as_f64().unwrap();
+    assert!(peak < 40.0, "peak {peak} N, the safety limit is 50 N");
+    // Nothing hangs: the run ends long before its time limit.
+    assert!(s["sim_time_s"].as_f64().unwrap() < 120.0);
+}
+
+#[test]
+fn a_knife_that_comes_down_on_the_board_finds_the_food_again_and_retries() {
+    // Tofu is too soft to feel: the knife sinks through it onto the board. The tree takes its
+    // board-hit branch (relocate, retry) until it gives up with the reason.
+    let (report, _, started) =
+        run_tree("trees/cut.ron", "tofu", 1, &[("slices", "1")], |_, _, _| {});
+    let relocations = started
+        .iter()
+        .filter(|p| p.contains("relocate/Sequence[0]"))
+        .count();
+    assert_eq!(relocations, 3, "{started:#?}");
+    assert_eq!(report.status, RunStatus::Failure);
+    assert!(
+        report
+            .errors
+            .last()
+            .unwrap()
+            .1
+            .contains("came down to the height of `board`"),
+        "{:?}",
+        report.errors
+    );
+    assert!(report.safety_stops.is_empty());
+}
+
+#[test]
+fn a_stalled_knife_is_pressed_in_again_before_the_tree_gives_up() {
+    // The stone of a peach stops the third cut: the DMP stalls, the tree re-embeds the knife with the
+    // press, and the press's verdict ends the run, below the safety limit.
+    let (report, sim, started) = run_tree("trees/cut.ron", "peach", 1, &[], |_, _, _| {});
+    let first_press = started
+        .iter()
+        .position(|p| p.ends_with("press"))
+        .expect("the press branch ran");
+    assert!(
+        started[..first_press]
+            .iter()
+            .filter(|p| p.ends_with("slice_dmp"))
+            .count()
+            >= 3,
+        "{started:#?}"
+    );
+    assert_eq!(report.status, RunStatus::Failure);
+    assert!(report.safety_stops.is_empty());
+    assert!(report.peak_force[0] < 40.0);
+    assert_eq!(sim.ground_truth().unwrap().slices.len(), 2);
+}
+
+#[test]
+fn chop_ron_chops_tofu_straight_down_with_the_same_skills() {
+    let (report, sim, started) = run_tree("trees/chop.ron", "tofu", 1, &[], |_, _, _| {});
+    assert_eq!(report.status, RunStatus::Success, "{:?}", report.errors);
+    assert!(
+        !started.iter().any(|p| p.ends_with("slice_dmp")),
+        "no DMP in this style"
+    );
+    let slices = sim.ground_truth().unwrap().slices;
+    assert_eq!(slices.len(), 4, "{slices:?}");
+    for t in &slices {
+        assert!(
+            (t - 0.015).abs() <= 0.003,
+            "slice of {:.2} mm: {slices:?}",
+            t * 1e3
+        );
+    }
+    assert!(report.peak_force[0] < 35.0);
+}
