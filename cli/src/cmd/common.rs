@@ -48,7 +48,9 @@ pub struct Loaded {
 }
 
 /// Loads the registry, the robot and the tree, and builds every node: all of it before anything moves.
-pub fn load_and_build(args: &TreeArgs) -> Result<Loaded, CliError> {
+/// With `library`, a file of subtrees only is accepted and each subtree checked with its defaults
+/// (`validate`); without, a tree must have a root (`run`).
+pub fn load_and_build(args: &TreeArgs, library: bool) -> Result<Loaded, CliError> {
     let registry = crate::packages::registry(&args.plugins)?;
     let mut overrides = Vec::new();
     for s in &args.set {
@@ -80,6 +82,7 @@ pub fn load_and_build(args: &TreeArgs) -> Result<Loaded, CliError> {
         overrides,
         optional_overrides,
         backend: Some(info.clone()),
+        library,
     };
     let tree = load_tree(&args.tree, &registry, &options)
         .map_err(|d| CliError::BadInput(d.to_string().trim_end().to_string()))?;

@@ -30,7 +30,7 @@ pub struct Args {
 
 /// Runs the command.
 pub fn run(args: Args) -> CliResult {
-    let loaded = load_and_build(&args.tree)?;
+    let loaded = load_and_build(&args.tree, false)?;
     let tree_name = loaded.tree.file.display().to_string();
     let info = loaded.robot.backend.info().clone();
     let paths: Vec<String> = loaded.tree.leaves.iter().map(|l| l.path.clone()).collect();

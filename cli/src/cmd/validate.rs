@@ -16,7 +16,7 @@ pub struct Args {
 
 /// Runs the command.
 pub fn run(args: Args) -> CliResult {
-    let loaded = load_and_build(&args.tree)?;
+    let loaded = load_and_build(&args.tree, true)?;
     if args.dot {
         print!("{}", sous_framework::dot::to_dot(&loaded.tree));
         return Ok(());

@@ -104,6 +104,9 @@ pub fn build_tree(
                     })
                     .map_err(|m| (leaf.span, m))
             }
+            LeafPlanKind::Fail { message } => Ok(LeafNode::Fail {
+                message: message.clone(),
+            }),
             LeafPlanKind::Set { key, value } => {
                 let v = value_of(value);
                 declare(&mut blackboard, key, &v)

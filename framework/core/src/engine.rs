@@ -34,6 +34,11 @@ pub enum LeafNode {
         /// The value compared with.
         value: Value,
     },
+    /// A failure with a message.
+    Fail {
+        /// The message.
+        message: String,
+    },
     /// A blackboard write.
     Set {
         /// The key.
@@ -50,6 +55,7 @@ impl std::fmt::Debug for LeafNode {
             LeafNode::Condition(_) => write!(f, "Condition"),
             LeafNode::Compare { key, op, value } => write!(f, "Compare({key:?} {op:?} {value:?})"),
             LeafNode::Set { key, value } => write!(f, "Set({key:?} = {value:?})"),
+            LeafNode::Fail { message } => write!(f, "Fail({message:?})"),
         }
     }
 }
@@ -564,6 +570,7 @@ impl Engine {
             LeafNode::Compare { key, op, value } => {
                 Ok(status_of(compare(ctx.blackboard.get(*key), *op, value)))
             }
+            LeafNode::Fail { message } => Err(NodeError::new(message.clone())),
             LeafNode::Set { key, value } => ctx
                 .blackboard
                 .set(*key, value.clone())
@@ -692,6 +699,7 @@ pub fn leaf_labels(leaves: &[LeafPlan]) -> Vec<String> {
                 format!("{key} {} {}", op.name(), value.to_ron())
             }
             LeafPlanKind::Set { key, value } => format!("Set {key} = {}", value.to_ron()),
+            LeafPlanKind::Fail { message } => format!("Fail({message:?})"),
         })
         .collect()
 }

@@ -227,8 +227,8 @@ pub enum NodeAst {
     },
     /// Always succeeds.
     Succeed,
-    /// Always fails.
-    Fail,
+    /// Always fails; with a message, the failure is reported with it (`Fail("too soft to cut")`).
+    Fail(Option<Node>),
 }
 
 /// Every node name of the format, for "did you mean".
@@ -620,7 +620,7 @@ impl Decoder<'_> {
                         span,
                     }),
                     "Fail" => Some(TreeNode {
-                        ast: NodeAst::Fail,
+                        ast: NodeAst::Fail(None),
                         span,
                     }),
                     other => {
@@ -788,7 +788,10 @@ impl Decoder<'_> {
                 }
             }
             "Succeed" => NodeAst::Succeed,
-            "Fail" => NodeAst::Fail,
+            "Fail" => {
+                let args = self.bind(span, "Fail", fields, &[("message", false)]);
+                NodeAst::Fail(args[0].clone())
+            }
             other => {
                 self.unknown_node(other, name.span);
                 return None;

@@ -118,6 +118,11 @@ pub enum LeafPlanKind {
         /// The value.
         value: Literal,
     },
+    /// Fails with a message.
+    Fail {
+        /// The message.
+        message: String,
+    },
     /// Writes a blackboard key.
     Set {
         /// The key.
@@ -153,6 +158,8 @@ pub struct LoadOptions {
     pub optional_overrides: Vec<(String, String)>,
     /// The robot, to check arm names.
     pub backend: Option<BackendInfo>,
+    /// Accept a file of subtrees only (no `root`), checking every subtree with its own defaults.
+    pub library: bool,
 }
 
 /// Loads and checks a tree file. Every problem of the file, its includes and its parameters is
@@ -172,11 +179,14 @@ pub fn load_tree(
     // Includes, depth first, each file once; a cycle is an error.
     let mut subtrees: HashMap<String, (Arc<Path>, SubtreeDef)> = HashMap::new();
     let mut stack = vec![root_file.clone()];
+    // Packages required by the tree and by every file it includes, with where each is named.
+    let mut required: Vec<(String, Span, Arc<Path>)> = Vec::new();
     collect_subtrees(
         &root_file,
         &main,
         &mut files,
         &mut subtrees,
+        &mut required,
         &mut stack,
         &mut diags,
     );
@@ -245,12 +255,15 @@ pub fn load_tree(
         }
     }
 
-    let mut requires: Vec<String> = main.requires.iter().map(|(s, _)| s.clone()).collect();
-    for (id, span) in &main.requires {
+    let mut requires: Vec<String> = Vec::new();
+    for (id, span, file) in &required {
+        if !requires.contains(id) {
+            requires.push(id.clone());
+        }
         if registry.package(id).is_none() {
             let ids: Vec<&str> = registry.packages().iter().map(|p| p.id.as_str()).collect();
             diags.error_help(
-                &root_file,
+                file,
                 *span,
                 format!("required package `{id}` is not available"),
                 did_you_mean(id, ids.iter().copied()).or_else(|| {
@@ -275,11 +288,37 @@ pub fn load_tree(
         count: 0,
     };
     let scope = Scope::root(params.clone());
-    let root = match &main.root {
+    // A file of subtrees only is checked, when asked, as if each subtree were used once with its
+    // own defaults.
+    let library_root =
+        (main.root.is_none() && options.library && !main.subtrees.is_empty()).then(|| {
+            let uses = main
+                .subtrees
+                .iter()
+                .map(|s| TreeNode {
+                    ast: NodeAst::SubTree {
+                        name: s.name.clone(),
+                        remap: Vec::new(),
+                    },
+                    span: s.name.span,
+                })
+                .collect();
+            TreeNode {
+                ast: NodeAst::Control {
+                    op: ControlOp::Sequence,
+                    children: uses,
+                },
+                span: Span::default(),
+            }
+        });
+    let root = match main.root.as_ref().or(library_root.as_ref()) {
         Some(r) => x.expand(&root_file, r, &scope, "root", 0),
         None => {
+            let help = (!main.subtrees.is_empty()).then(|| {
+                "this file provides subtrees only: include it from a tree, or check it with `sous validate`".to_string()
+            });
             x.diags
-                .error(&root_file, Span::default(), "this tree has no `root`");
+                .error_help(&root_file, Span::default(), "this tree has no `root`", help);
             None
         }
     };
@@ -362,9 +401,13 @@ fn collect_subtrees(
     tree: &TreeFile,
     files: &mut Files,
     subtrees: &mut HashMap<String, (Arc<Path>, SubtreeDef)>,
+    required: &mut Vec<(String, Span, Arc<Path>)>,
     stack: &mut Vec<Arc<Path>>,
     diags: &mut Diagnostics,
 ) {
+    for (id, span) in &tree.requires {
+        required.push((id.clone(), *span, file.clone()));
+    }
     for def in &tree.subtrees {
         if let Some((other, _)) = subtrees.get(&def.name.text) {
             diags.error(
@@ -405,7 +448,7 @@ fn collect_subtrees(
             );
         }
         stack.push(path.clone());
-        collect_subtrees(&path, &included, files, subtrees, stack, diags);
+        collect_subtrees(&path, &included, files, subtrees, required, stack, diags);
         stack.pop();
     }
 }
@@ -582,7 +625,28 @@ impl Expander<'_> {
                 Some(self.node(PlanKind::Wait(secs), format!("Wait({secs}s)"), file, n.span))
             }
             NodeAst::Succeed => Some(self.node(PlanKind::Succeed, "Succeed", file, n.span)),
-            NodeAst::Fail => Some(self.node(PlanKind::Fail, "Fail", file, n.span)),
+            NodeAst::Fail(None) => Some(self.node(PlanKind::Fail, "Fail", file, n.span)),
+            NodeAst::Fail(Some(message)) => match resolve(file, message, scope, self.diags)? {
+                Literal::Text(message) => {
+                    let label = format!("Fail({message:?})");
+                    Some(self.push_leaf(
+                        file,
+                        n.span,
+                        LeafPlanKind::Fail { message },
+                        &label,
+                        path,
+                        vec![],
+                    ))
+                }
+                other => {
+                    self.diags.error(
+                        file,
+                        message.span,
+                        format!("a failure message is a string, found {}", other.to_ron()),
+                    );
+                    None
+                }
+            },
             NodeAst::Leaf { kind, name, params } => {
                 self.leaf(file, n.span, *kind, name, params, scope, path)
             }

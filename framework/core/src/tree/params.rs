@@ -97,6 +97,38 @@ pub fn resolve(
     scope: &Scope,
     diags: &mut Diagnostics,
 ) -> Option<Literal> {
+    // A tuple or list of numbers may hold references too: `(0.0, 0.0, "-$depth")`.
+    let elements: Option<Vec<&Node>> = match &node.value {
+        Ron::Tuple { name: None, fields } => fields
+            .iter()
+            .map(|f| match f {
+                crate::ron_ast::Field::Positional(n) => Some(n),
+                crate::ron_ast::Field::Named(..) => None,
+            })
+            .collect(),
+        Ron::List(items) => Some(items.iter().collect()),
+        _ => None,
+    };
+    if let Some(elements) = elements.filter(|e| e.iter().any(|n| matches!(n.value, Ron::Str(_)))) {
+        let mut v = Vec::with_capacity(elements.len());
+        let mut ok = true;
+        for n in elements {
+            match resolve(file, n, scope, diags) {
+                Some(Literal::Number(x)) => v.push(x),
+                Some(Literal::Integer(i)) => v.push(i as f64),
+                Some(other) => {
+                    diags.error(
+                        file,
+                        n.span,
+                        format!("expected a number in the tuple, found {}", other.to_ron()),
+                    );
+                    ok = false;
+                }
+                None => ok = false,
+            }
+        }
+        return ok.then_some(Literal::Vector(v));
+    }
     let Ron::Str(s) = &node.value else {
         return match literal_of(node) {
             Ok(l) => Some(l),
@@ -408,6 +440,10 @@ mod tests {
             Some(Literal::Text("foods/carrot.ron".into()))
         );
         assert_eq!(get("\"$$5\"", &mut d), Some(Literal::Text("$5".into())));
+        assert_eq!(
+            get("(1, \"-$t\", 0.5)", &mut d),
+            Some(Literal::Vector(vec![1.0, -0.01, 0.5]))
+        );
         assert!(d.is_empty());
         assert_eq!(get("\"$fod\"", &mut d), None);
         let msg = d.iter().next().map(|x| x.to_string()).unwrap_or_default();
