@@ -192,7 +192,7 @@ fn a_failing_tree_exits_1_and_a_missing_robot_exits_2() {
     let tree = write(
         &scratch(),
         "fail.ron",
-        "Tree(root: Sequence([Wait(0.01), Fail]))",
+        "Tree(params: { \"why\": \"too soft\" }, root: Sequence([Wait(0.01), Fail(\"the food is $why to cut\")]))",
     );
     let robot = setup();
     let out = sous(&[
@@ -203,7 +203,12 @@ fn a_failing_tree_exits_1_and_a_missing_robot_exits_2() {
         "--quiet",
     ]);
     assert_eq!(out.status.code(), Some(1), "{:?}", text(&out));
-    assert!(text(&out).1.contains("the tree failed"));
+    let err = text(&out).1;
+    assert!(
+        err.contains("the tree failed")
+            && err.contains("Fail(\"the food is too soft to cut\"): the food is too soft to cut"),
+        "{err}"
+    );
     let out = sous(&[
         "run",
         tree.to_str().unwrap(),
@@ -227,6 +232,39 @@ fn a_failing_tree_exits_1_and_a_missing_robot_exits_2() {
         text(&out)
             .1
             .contains("/nonexistent/tree.ron:1:1: cannot read the tree file"),
+        "{:?}",
+        text(&out)
+    );
+}
+
+#[test]
+fn a_file_of_subtrees_validates_on_its_own_but_does_not_run() {
+    let dir = scratch();
+    let lib = write(
+        &dir,
+        "lib.ron",
+        "Tree(subtrees: { \"pause\": Subtree(params: { \"s\": 0.1 }, root: Wait(\"$s\")), \"stop\": Fail(\"stopped\") })",
+    );
+    let robot = setup();
+    let out = sous(&[
+        "validate",
+        lib.to_str().unwrap(),
+        "--robot",
+        robot.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{:?}", text(&out));
+    assert!(text(&out).0.contains("valid ("), "{:?}", text(&out));
+    let out = sous(&[
+        "run",
+        lib.to_str().unwrap(),
+        "--robot",
+        robot.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out)
+            .1
+            .contains("this tree has no `root`; this file provides subtrees only"),
         "{:?}",
         text(&out)
     );
