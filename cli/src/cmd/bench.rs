@@ -16,6 +16,8 @@ enum What {
     Tree(TreeArgs),
     /// Real-time factor of the simulator over a full cutting episode.
     Sim(crate::cmd::bench_sim::Args),
+    /// Mean time per slice of the foods of the paper's Table II, with fixed DMP parameters.
+    Cutting(crate::cmd::bench_cutting::Args),
 }
 
 #[derive(Debug, clap::Args)]
@@ -54,5 +56,6 @@ pub fn run(args: Args) -> CliResult {
             Ok(())
         }
         What::Sim(s) => crate::cmd::bench_sim::run(s),
+        What::Cutting(c) => crate::cmd::bench_cutting::run(c),
     }
 }

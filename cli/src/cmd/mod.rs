@@ -1,6 +1,7 @@
 //! One module per subcommand.
 
 pub mod bench;
+pub mod bench_cutting;
 pub mod bench_sim;
 pub mod common;
 pub mod dmp;

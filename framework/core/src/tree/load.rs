@@ -191,7 +191,23 @@ pub fn load_tree(
         &mut diags,
     );
 
-    // Tree parameters, then overrides.
+    // Tree parameters, in order. A default may refer to earlier parameters (`"foods/$food.ron"`), so
+    // it follows their overrides; an override replaces a default and keeps its type.
+    let optional = options
+        .optional_overrides
+        .iter()
+        .filter(|(n, _)| main.params.iter().any(|(p, _)| &p.text == n));
+    let overrides: Vec<&(String, String)> = options.overrides.iter().chain(optional).collect();
+    for (name, _) in &overrides {
+        if !main.params.iter().any(|(p, _)| &p.text == name) {
+            let names: Vec<&str> = main.params.iter().map(|(p, _)| p.text.as_str()).collect();
+            diags.general(
+                format!("--set {name}=…: the tree has no parameter `{name}`"),
+                did_you_mean(name, names.iter().copied())
+                    .or_else(|| Some(format!("its parameters are: {}", names.join(", ")))),
+            );
+        }
+    }
     let mut params: Vec<(String, Literal)> = Vec::new();
     for (name, value) in &main.params {
         if !is_param_name(&name.text) {
@@ -205,54 +221,20 @@ pub fn load_tree(
             );
             continue;
         }
-        match literal_of(value) {
-            Ok(l) => params.push((name.text.clone(), l)),
-            Err(msg) => diags.error(
-                &root_file,
-                value.span,
-                format!("parameter `{}`: {msg}", name.text),
-            ),
-        }
-    }
-    let optional = options
-        .optional_overrides
-        .iter()
-        .filter(|(n, _)| main.params.iter().any(|(p, _)| &p.text == n));
-    for (name, text) in options.overrides.iter().chain(optional) {
-        let Some(slot) = params.iter_mut().find(|(n, _)| n == name) else {
-            diags.general(
-                format!("--set {name}=…: the tree has no parameter `{name}`"),
-                did_you_mean(name, params.iter().map(|(n, _)| n.as_str())).or_else(|| {
-                    Some(format!(
-                        "its parameters are: {}",
-                        params
-                            .iter()
-                            .map(|(n, _)| n.as_str())
-                            .collect::<Vec<_>>()
-                            .join(", ")
-                    ))
-                }),
-            );
+        let Some(default) = resolve(&root_file, value, &Scope::root(params.clone()), &mut diags) else {
             continue;
         };
-        let parsed = ron_ast::parse(text).ok().and_then(|n| literal_of(&n).ok());
-        let value = parsed.unwrap_or_else(|| Literal::Text(text.clone()));
-        // An override keeps the parameter's type: a number stays a number.
-        let ty = match &slot.1 {
-            Literal::Number(_) => Some(ParamType::NUMBER),
-            Literal::Integer(_) => Some(ParamType::Integer {
-                min: None,
-                max: None,
-            }),
-            Literal::Bool(_) => Some(ParamType::Bool),
-            Literal::Text(_) => Some(ParamType::Text),
-            Literal::Vector(v) => Some(ParamType::Vector(v.len())),
+        let value = match overrides.iter().rev().find(|(n, _)| *n == name.text) {
+            Some((_, text)) => match override_value(text, &default) {
+                Ok(v) => v,
+                Err(msg) => {
+                    diags.general(format!("--set {}={text}: {msg}", name.text), None);
+                    continue;
+                }
+            },
+            None => default,
         };
-        match ty.map(|t| coerce(value.clone(), &t, None)) {
-            Some(Ok(v)) => slot.1 = v,
-            Some(Err(msg)) => diags.general(format!("--set {name}={text}: {msg}"), None),
-            None => slot.1 = value,
-        }
+        params.push((name.text.clone(), value));
     }
 
     let mut requires: Vec<String> = Vec::new();
@@ -343,6 +325,21 @@ pub fn load_tree(
         }),
         _ => Err(diags),
     }
+}
+
+/// An override's value, parsed as RON (a bare word is a string) and given the type of the default it
+/// replaces: a number stays a number.
+fn override_value(text: &str, default: &Literal) -> Result<Literal, String> {
+    let parsed = ron_ast::parse(text).ok().and_then(|n| literal_of(&n).ok());
+    let value = parsed.unwrap_or_else(|| Literal::Text(text.to_string()));
+    let ty = match default {
+        Literal::Number(_) => ParamType::NUMBER,
+        Literal::Integer(_) => ParamType::Integer { min: None, max: None },
+        Literal::Bool(_) => ParamType::Bool,
+        Literal::Text(_) => ParamType::Text,
+        Literal::Vector(v) => ParamType::Vector(v.len()),
+    };
+    coerce(value, &ty, None)
 }
 
 fn is_param_name(s: &str) -> bool {
