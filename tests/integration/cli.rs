@@ -269,3 +269,28 @@ fn a_file_of_subtrees_validates_on_its_own_but_does_not_run() {
         text(&out)
     );
 }
+
+#[test]
+fn bench_cutting_prints_a_time_per_slice_for_each_food() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let out = Command::new(env!("CARGO_BIN_EXE_sous"))
+        .current_dir(&root)
+        .args([
+            "bench", "cutting", "--trials", "1", "--slices", "1", "--foods", "carrot",
+        ])
+        .output()
+        .unwrap();
+    let (stdout, err) = text(&out);
+    assert_eq!(out.status.code(), Some(0), "{stdout}{err}");
+    let row = stdout
+        .lines()
+        .find(|l| l.starts_with("carrot"))
+        .unwrap_or_else(|| panic!("{stdout}"));
+    let cells: Vec<&str> = row.split_whitespace().collect();
+    let fixed: f64 = cells[1].parse().unwrap_or_else(|_| panic!("{row}"));
+    assert!(fixed > 0.1 && fixed < 30.0, "{row}");
+    assert_eq!(
+        cells[3], "3.98",
+        "the paper's figure is shown next to ours: {row}"
+    );
+}
