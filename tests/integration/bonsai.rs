@@ -212,6 +212,7 @@ fn the_engine_ticks_like_bonsai_bt_where_nothing_is_pre_empted() {
                 obs: &obs,
                 blackboard: &mut built.blackboard,
                 commands: &mut commands,
+                cycle: tick,
             };
             let ours = built.engine.tick(&mut cycle);
             let theirs = bt.tick(

@@ -283,3 +283,57 @@ fn a_monitor_failure_stops_motion_and_halts_the_running_skill() {
         "the knife must hold still after a monitor failure"
     );
 }
+
+#[test]
+fn a_huge_instant_loop_cannot_hold_up_the_control_cycle() {
+    // Four billion instant attempts would stall the loop for minutes; they are spread over cycles.
+    let s = step_tree(
+        &tree_with_root(r#"Retry(4294967295, Skill("probe", (name: "a", succeed: false)))"#),
+        &[],
+        3,
+    );
+    assert_eq!(s.status, RunStatus::TimeLimit);
+    assert_eq!(
+        count(&s.log, "start:a"),
+        3 * sous_framework::engine::MAX_RUNS_PER_CYCLE as usize
+    );
+}
+
+#[test]
+fn a_skill_that_fails_leaves_its_arm_still() {
+    let s = step_tree(
+        &tree_with_root(
+            r#"Sequence([Skill("probe", (name: "a", ticks: 5, succeed: false, moves: true)), Wait(1.0)])"#,
+        ),
+        &[],
+        20,
+    );
+    assert_eq!(s.status, RunStatus::Failure);
+    let (cmd, pose) = *s.knife.last().unwrap();
+    assert_eq!(
+        cmd.target, pose,
+        "a failed skill must not leave its arm pushing toward its last target"
+    );
+}
+
+#[test]
+fn halting_a_skill_keeps_the_target_a_pre_empting_sibling_just_set() {
+    // The probe `b` takes over the knife in the cycle the reactive fallback halts `a`; `a`'s halt
+    // must not overwrite `b`'s first target with a hold.
+    let text = r#"Tree(
+        requires: ["test"],
+        monitors: [Monitor("post_at", (event: "go", at: 0.003))],
+        root: ReactiveFallback([
+            Sequence([Condition("event", (is: "go")), Skill("probe", (name: "b", ticks: 100, moves: true))]),
+            Skill("probe", (name: "a", ticks: 100, moves: true)),
+        ]),
+    )"#;
+    let s = step_tree(text, &[], 5);
+    assert_eq!(count(&s.log, "halt:a"), 1);
+    let (cmd, pose) = s.knife[3];
+    // b pushes the knife down (slowed by the envelope's speed limit); a hold would sit at `pose`.
+    assert!(
+        cmd.target.translation.vector.z < pose.translation.vector.z - 1e-5,
+        "b's target stands: {cmd:?} {pose:?}"
+    );
+}

@@ -115,7 +115,7 @@ const CASES: &[Case] = &[
         name: "an endless repeat of a body that never takes time",
         text: "Tree(requires: [\"test\"], root: Repeat(Sequence([Set(\"k\", 1), Condition(key: \"k\", eq: 1)])))",
         at: "Repeat",
-        says: "would loop forever within one cycle",
+        says: "it would never end and do nothing but repeat every cycle",
         overrides: &[],
     },
     Case {

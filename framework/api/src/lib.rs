@@ -30,8 +30,8 @@ pub use blackboard::{
 pub use motion::{ArmCommand, GripperCommand, Wrench};
 pub use nalgebra;
 pub use node::{
-    ArmCommands, BuildContext, BuildError, Condition, Monitor, MonitorContext, NodeError, Skill,
-    Status, TickContext,
+    ArmCommands, ArmWrite, BuildContext, BuildError, Condition, Monitor, MonitorContext, NodeError,
+    Skill, Status, TickContext,
 };
 pub use safety::SafetyLimits;
 pub use schema::{

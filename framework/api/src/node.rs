@@ -39,16 +39,57 @@ impl Status {
 /// The command slot of every arm for the cycle being ticked.
 ///
 /// Every arm keeps its previous command unless a node writes a new one; the executor fills the slots
-/// with holding commands when a run starts.
+/// with holding commands when a run starts. Each slot remembers which leaf wrote it last and in which
+/// cycle, so that halting a leaf holds every arm it moved, and never an arm another leaf has just
+/// commanded.
 #[derive(Debug, Clone, Default)]
 pub struct ArmCommands {
     commands: Vec<ArmCommand>,
+    last_write: Vec<Option<ArmWrite>>,
+    writer: u32,
+    cycle: u64,
+}
+
+/// Who wrote an arm's command, and when.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ArmWrite {
+    /// The writing leaf's id.
+    pub leaf: u32,
+    /// The executor's cycle count at the write.
+    pub cycle: u64,
 }
 
 impl ArmCommands {
     /// Slots initialised with the given commands, one per arm.
     pub fn new(commands: Vec<ArmCommand>) -> Self {
-        ArmCommands { commands }
+        let n = commands.len();
+        ArmCommands {
+            commands,
+            last_write: vec![None; n],
+            writer: u32::MAX,
+            cycle: 0,
+        }
+    }
+
+    /// Number of arms.
+    pub fn len(&self) -> usize {
+        self.commands.len()
+    }
+
+    /// Whether there are no arms.
+    pub fn is_empty(&self) -> bool {
+        self.commands.is_empty()
+    }
+
+    /// Framework use: the leaf whose writes follow, in the given cycle.
+    pub fn begin_writes(&mut self, leaf: u32, cycle: u64) {
+        self.writer = leaf;
+        self.cycle = cycle;
+    }
+
+    /// Who last wrote the command of `arm`, if a leaf did.
+    pub fn last_write(&self, arm: usize) -> Option<ArmWrite> {
+        self.last_write.get(arm).copied().flatten()
     }
 
     /// The current command of `arm`.
@@ -61,6 +102,12 @@ impl ArmCommands {
         match self.commands.get_mut(arm) {
             Some(slot) => {
                 *slot = command;
+                if let Some(w) = self.last_write.get_mut(arm) {
+                    *w = Some(ArmWrite {
+                        leaf: self.writer,
+                        cycle: self.cycle,
+                    });
+                }
                 Ok(())
             }
             None => Err(NodeError::new(format!("no arm with index {arm}"))),

@@ -18,6 +18,12 @@ pub struct SafetyLimits {
     pub max_stiffness: f64,
     /// Largest feed-forward force magnitude (N) a skill may command.
     pub max_push: f64,
+    /// Largest rotational stiffness (Nm/rad) a skill may command.
+    pub max_rotational_stiffness: f64,
+    /// Largest feed-forward torque magnitude (Nm) a skill may command.
+    pub max_push_torque: f64,
+    /// Largest angular speed (rad/s) at which a commanded target orientation may turn.
+    pub max_angular_speed: f64,
     /// The workspace box (world frame, m): lower corner.
     pub workspace_min: (f64, f64, f64),
     /// The workspace box (world frame, m): upper corner.
@@ -35,6 +41,9 @@ impl Default for SafetyLimits {
             max_speed: 0.25,
             max_stiffness: 3000.0,
             max_push: 40.0,
+            max_rotational_stiffness: 300.0,
+            max_push_torque: 5.0,
+            max_angular_speed: 1.5,
             workspace_min: (-1.5, -1.5, -0.1),
             workspace_max: (1.5, 1.5, 1.5),
             max_wrench_age: 0.05,
@@ -51,6 +60,9 @@ impl SafetyLimits {
             ("max_speed", self.max_speed),
             ("max_stiffness", self.max_stiffness),
             ("max_push", self.max_push),
+            ("max_rotational_stiffness", self.max_rotational_stiffness),
+            ("max_push_torque", self.max_push_torque),
+            ("max_angular_speed", self.max_angular_speed),
             ("max_wrench_age", self.max_wrench_age),
             ("max_mic_silence", self.max_mic_silence),
         ];

@@ -175,6 +175,7 @@ impl Bench {
             obs: &self.obs,
             blackboard: &mut self.blackboard,
             commands: &mut self.commands,
+            cycle: (self.t * 1000.0) as u64,
         };
         self.engine.tick(&mut c)
     }

@@ -16,6 +16,9 @@ use sous_api::{
     TickContext, Value,
 };
 
+/// Most runs of a `Retry` or `Repeat` body within one cycle; the rest continue in the next cycles.
+pub const MAX_RUNS_PER_CYCLE: u32 = 1000;
+
 /// Slack when comparing times, so that a 1.0 s timeout ticked at 1 ms expires after exactly 1000 cycles.
 const TIME_EPS: f64 = 1e-9;
 
@@ -139,6 +142,8 @@ pub struct Cycle<'a> {
     pub blackboard: &'a mut Blackboard,
     /// The arms' command slots.
     pub commands: &'a mut ArmCommands,
+    /// The executor's cycle count: which cycle's writes to the command slots are current.
+    pub cycle: u64,
 }
 
 impl Cycle<'_> {
@@ -453,6 +458,8 @@ impl Engine {
 
     /// `Retry` (again after a Failure) and `Repeat` (again after a Success): the next attempt starts
     /// in the cycle the previous one ended, up to `limit` runs; without a limit, one run per cycle.
+    /// However large the count, at most [`MAX_RUNS_PER_CYCLE`] runs happen in one cycle, so a tree
+    /// cannot hold up the control loop (and with it the monitors and the safety envelope).
     fn tick_loop(
         &mut self,
         id: u32,
@@ -466,7 +473,7 @@ impl Engine {
             self.state[i].count = 0;
             self.state[i].t0 = c.t;
         }
-        loop {
+        for _ in 0..MAX_RUNS_PER_CYCLE {
             let s = self.tick_node(self.child(id, 0), c, self.state[i].t0);
             if s != again_on {
                 if s != Status::Running {
@@ -485,6 +492,7 @@ impl Engine {
                 None => return Status::Running,
             }
         }
+        Status::Running
     }
 
     fn tick_parallel(
@@ -547,6 +555,7 @@ impl Engine {
     fn tick_leaf(&mut self, id: u32, leaf: u32, c: &mut Cycle<'_>, scope: f64) -> Status {
         let first = !self.state[id as usize].running;
         let t = c.t;
+        c.commands.begin_writes(leaf, c.cycle);
         let slot = &mut self.leaves[leaf as usize];
         let mut ctx = c.context(scope);
         let result: Result<Status, NodeError> = match &mut slot.node {
@@ -584,7 +593,11 @@ impl Engine {
             }
             Ok(s) => {
                 self.state[id as usize].running = false;
-                if matches!(slot.node, LeafNode::Skill(_)) {
+                if let LeafNode::Skill(skill) = &slot.node {
+                    // A skill that gives up leaves its arms still, not pushing toward its last target.
+                    if s == Status::Failure {
+                        hold_leaf_arms(leaf, skill.arms(), c);
+                    }
                     let kind = if s == Status::Success {
                         TransitionKind::Succeeded
                     } else {
@@ -598,7 +611,7 @@ impl Engine {
                 self.state[id as usize].running = false;
                 slot.error = Some(err.message);
                 if let LeafNode::Skill(skill) = &slot.node {
-                    hold_arms(skill.arms(), c.obs, c.commands);
+                    hold_leaf_arms(leaf, skill.arms(), c);
                 }
                 self.transitions.push(Transition {
                     leaf,
@@ -619,8 +632,9 @@ impl Engine {
         if let Op::Leaf(leaf) = node.op {
             let slot = &mut self.leaves[leaf as usize];
             if let LeafNode::Skill(skill) = &mut slot.node {
+                c.commands.begin_writes(leaf, c.cycle);
                 skill.halt(&mut c.context(c.t));
-                hold_arms(skill.arms(), c.obs, c.commands);
+                hold_leaf_arms(leaf, skill.arms(), c);
                 self.halts += 1;
                 self.transitions.push(Transition {
                     leaf,
@@ -632,6 +646,20 @@ impl Engine {
         }
         for k in 0..node.len {
             self.halt(self.child(id, k), c);
+        }
+    }
+}
+
+/// Holds the arms a leaf moves: those it declares and those it wrote last, except an arm that another
+/// leaf has commanded in this same cycle (a pre-empting sibling's first target must stand).
+fn hold_leaf_arms(leaf: u32, declared: &[usize], c: &mut Cycle<'_>) {
+    for arm in 0..c.commands.len() {
+        let last = c.commands.last_write(arm);
+        let moved = declared.contains(&arm) || last.is_some_and(|w| w.leaf == leaf);
+        let taken = last.is_some_and(|w| w.leaf != leaf && w.cycle == c.cycle);
+        if moved && !taken {
+            c.commands.begin_writes(leaf, c.cycle);
+            hold_arms(&[arm], c.obs, c.commands);
         }
     }
 }

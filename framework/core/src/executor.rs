@@ -247,19 +247,27 @@ impl<'o, B: Backend> Executor<'o, B> {
         let t = self.backend.now();
         let dt = self.backend.info().control_period;
         if let Err(e) = self.backend.observe(&mut self.obs) {
-            return Some(self.safety_stop(t, format!("robot or sensor failure: {e}")));
+            return Some(self.stop(t, format!("robot or sensor failure: {e}"), false));
         }
-        for (i, arm) in self.obs.arms.iter().enumerate() {
+        if self.obs.arms.len() != self.commands.len() {
+            let reason = format!(
+                "the robot reports {} arms where its description has {}",
+                self.obs.arms.len(),
+                self.commands.len()
+            );
+            return Some(self.stop(t, reason, false));
+        }
+        for (peak, arm) in self.report.peak_force.iter_mut().zip(self.obs.arms.iter()) {
             let f = arm.wrench.force.norm();
-            if f.is_finite() && f > self.report.peak_force[i] {
-                self.report.peak_force[i] = f;
+            if f.is_finite() && f > *peak {
+                *peak = f;
             }
         }
-        if let Err(reason) = self.envelope.check_observation(&self.obs) {
-            return Some(self.safety_stop(t, reason));
+        if let Err(reason) = self.envelope.check_observation(&self.obs, t) {
+            return Some(self.stop(t, reason, true));
         }
         if let Err(reason) = self.update_monitors(t) {
-            return Some(self.safety_stop(t, reason));
+            return Some(self.stop(t, reason, true));
         }
         self.report_events();
         let status = {
@@ -269,15 +277,16 @@ impl<'o, B: Backend> Executor<'o, B> {
                 obs: &self.obs,
                 blackboard: &mut self.tree.blackboard,
                 commands: &mut self.commands,
+                cycle: self.report.cycles,
             };
             self.tree.engine.tick_from(&mut cycle, self.t_start)
         };
         self.report_transitions();
         if let Err(reason) = self.envelope.apply(&mut self.commands, &self.obs, dt) {
-            return Some(self.safety_stop(t, reason));
+            return Some(self.stop(t, reason, true));
         }
         if let Err(e) = self.backend.step(self.commands.as_slice()) {
-            return Some(self.safety_stop(t, format!("the robot refused a command: {e}")));
+            return Some(self.stop(t, format!("the robot refused a command: {e}"), false));
         }
         self.report.cycles += 1;
         // Ground truth is copied out, so it is polled at 100 Hz rather than every cycle.
@@ -306,7 +315,7 @@ impl<'o, B: Backend> Executor<'o, B> {
             if s == RunStatus::TimeLimit {
                 self.halt_everything(t);
             }
-            self.finish(s.clone());
+            self.finish(s.clone(), true);
             return Some(s);
         }
         None
@@ -410,21 +419,17 @@ impl<'o, B: Backend> Executor<'o, B> {
             obs: &self.obs,
             blackboard: &mut self.tree.blackboard,
             commands: &mut self.commands,
+            cycle: self.report.cycles,
         };
         self.tree.engine.halt_all(&mut cycle);
         self.report_transitions();
     }
 
-    fn safety_stop(&mut self, t: f64, reason: String) -> RunStatus {
+    /// A safety stop: the tree is halted and the run ends. `backend_ok` is false when the backend
+    /// itself failed: it is then not commanded again, and the robot's own stop stays in force.
+    fn stop(&mut self, t: f64, reason: String, backend_ok: bool) -> RunStatus {
         self.tree.engine.clear_transitions();
         self.halt_everything(t);
-        // Hold every arm where it is, whatever the tree commanded.
-        let every_arm: Vec<usize> = (0..self.obs.arms.len()).collect();
-        crate::engine::hold_arms(&every_arm, &self.obs, &mut self.commands);
-        if self.commands.as_slice().iter().all(ArmCommand::is_valid) {
-            // The backend may have failed; a hold that cannot be sent leaves the robot's own stop in force.
-            let _ = self.backend.step(self.commands.as_slice());
-        }
         tracing::warn!(t, %reason, "safety stop");
         let stop = SafetyStop { t, reason };
         if let Some(obs) = &mut self.observer {
@@ -434,7 +439,7 @@ impl<'o, B: Backend> Executor<'o, B> {
             r.safety(&stop);
         }
         self.report.safety_stops.push(stop);
-        self.finish(RunStatus::SafetyStop);
+        self.finish(RunStatus::SafetyStop, backend_ok);
         RunStatus::SafetyStop
     }
 
@@ -449,14 +454,25 @@ impl<'o, B: Backend> Executor<'o, B> {
         }
     }
 
-    fn finish(&mut self, status: RunStatus) {
+    /// Ends the run. However it ends, every arm is then held still where it is, with one more command
+    /// (unless the backend has failed and must not be commanded again).
+    fn finish(&mut self, status: RunStatus, backend_ok: bool) {
         let t = self.backend.now();
         self.poll_slices(t);
         self.report.status = status.clone();
-        self.report.t_end = self.backend.now();
+        self.report.t_end = t;
         self.report.halts = self.tree.engine.halt_count();
         self.report.ground_truth = self.backend.ground_truth();
         self.finished = Some(status);
+        if backend_ok {
+            let every_arm: Vec<usize> = (0..self.obs.arms.len()).collect();
+            self.commands.begin_writes(u32::MAX, self.report.cycles);
+            crate::engine::hold_arms(&every_arm, &self.obs, &mut self.commands);
+            if self.commands.as_slice().iter().all(ArmCommand::is_valid) {
+                // A hold the backend refuses leaves its own stop in force; the run has ended anyway.
+                let _ = self.backend.step(self.commands.as_slice());
+            }
+        }
     }
 }
 

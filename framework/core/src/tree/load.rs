@@ -221,7 +221,8 @@ pub fn load_tree(
             );
             continue;
         }
-        let Some(default) = resolve(&root_file, value, &Scope::root(params.clone()), &mut diags) else {
+        let Some(default) = resolve(&root_file, value, &Scope::root(params.clone()), &mut diags)
+        else {
             continue;
         };
         let value = match overrides.iter().rev().find(|(n, _)| *n == name.text) {
@@ -334,7 +335,10 @@ fn override_value(text: &str, default: &Literal) -> Result<Literal, String> {
     let value = parsed.unwrap_or_else(|| Literal::Text(text.to_string()));
     let ty = match default {
         Literal::Number(_) => ParamType::NUMBER,
-        Literal::Integer(_) => ParamType::Integer { min: None, max: None },
+        Literal::Integer(_) => ParamType::Integer {
+            min: None,
+            max: None,
+        },
         Literal::Bool(_) => ParamType::Bool,
         Literal::Text(_) => ParamType::Text,
         Literal::Vector(v) => ParamType::Vector(v.len()),
@@ -1080,7 +1084,7 @@ fn check_loops(n: &PlanNode, leaves: &[LeafPlan], diags: &mut Diagnostics) {
             diags.error_help(
                 &n.file,
                 n.span,
-                "this `Repeat` has no count and its body can never take time, so it would loop forever within one cycle",
+                "this `Repeat` has no count and its body can never take time: it would never end and do nothing but repeat every cycle (bonsai-bt, into which trees compile, would loop forever within one tick)",
                 Some("give it a count, or put a skill or a `Wait` in its body".into()),
             );
         }
