@@ -168,6 +168,13 @@ const CASES: &[Case] = &[
         overrides: &[],
     },
     Case {
+        name: "a node without its arguments",
+        text: "Tree(requires: [\"test\"], root: Sequence)",
+        at: "Sequence",
+        says: "`Sequence` needs its arguments: write `Sequence(…)`",
+        overrides: &[],
+    },
+    Case {
         name: "a field given twice",
         text: "Tree(requires: [\"test\"], root: Wait(1.0), root: Wait(2.0))",
         at: "root: Wait(2.0)",

@@ -290,8 +290,11 @@ impl Blackboard {
     /// Appends an event to the log.
     pub fn post_event(&mut self, kind: EventKind, t: f64, source: u32) {
         self.events.push(Event { kind, t, source });
-        if let Some(last) = self.last_event.get_mut(kind.0 as usize) {
-            *last = t;
+        // An event stamped earlier than one already seen (or not at all) must not hide the later one.
+        if let Some(last) = self.last_event.get_mut(kind.0 as usize)
+            && t.is_finite()
+        {
+            *last = last.max(t);
         }
     }
 

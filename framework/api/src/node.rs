@@ -217,9 +217,10 @@ pub trait Monitor: Send {
     fn period(&self) -> f64;
 
     /// Called every control cycle with the new observation: buffer the samples the next update needs.
-    /// Must be cheap and must not allocate.
-    fn observe(&mut self, obs: &Observation) {
+    /// Must be cheap and must not allocate. An error is a monitor failure, and stops motion at once.
+    fn observe(&mut self, obs: &Observation) -> Result<(), NodeError> {
         let _ = obs;
+        Ok(())
     }
 
     /// Called once per period: compute, then post events and values to the blackboard. An error is a

@@ -122,6 +122,11 @@ pub fn build_tree(
     let mut monitors = Vec::new();
     for m in &tree.monitors {
         let Ok(e) = registry.lookup(&m.entry) else {
+            diags.error(
+                &m.file,
+                m.span,
+                format!("`{}` is no longer registered", m.entry),
+            );
             continue;
         };
         let Factory::Monitor(f) = &e.factory else {

@@ -152,7 +152,7 @@ pub fn did_you_mean<'a>(
             let d = strsim::damerau_levenshtein(&word.to_lowercase(), &c.to_lowercase());
             let close = d <= (word.chars().count().max(3) / 3).max(1) + 1
                 || strsim::jaro_winkler(word, c) > 0.88
-                || (c.len() > 3 && (c.ends_with(word) || word.ends_with(c)));
+                || (c.len() > 3 && word.len() >= 3 && (c.ends_with(word) || word.ends_with(c)));
             close.then_some((d, c))
         })
         .collect();

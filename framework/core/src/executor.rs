@@ -345,7 +345,9 @@ impl<'o, B: Backend> Executor<'o, B> {
             .iter_mut()
             .zip(self.next_update.iter_mut())
         {
-            slot.monitor.observe(obs);
+            slot.monitor
+                .observe(obs)
+                .map_err(|e| format!("monitor `{}` failed: {e}", slot.name))?;
             if t + 1e-9 >= *next {
                 let mut ctx = MonitorContext {
                     t,

@@ -173,11 +173,31 @@ pub fn load_plugin(path: &Path, registry: &mut Registry) -> Result<LoadedPlugin,
             reason: "the plugin has no name".into(),
         });
     }
-    let nodes: &'static [NodeTable] = if table.node_count == 0 || table.nodes.is_null() {
-        &[]
+    let nodes: Vec<&'static NodeTable> = if table.node_count == 0 || table.nodes.is_null() {
+        Vec::new()
     } else {
-        // SAFETY: the plugin contract: `nodes` points to `node_count` tables that live forever.
-        unsafe { std::slice::from_raw_parts(table.nodes, table.node_count as usize) }
+        // A plugin of a later minor version has larger node tables: the array's stride is the size
+        // each table states, which must be at least the host's and keep the tables aligned.
+        // SAFETY: the plugin contract: `nodes` points to `node_count` tables that live forever, each
+        // starting with its size as a u32.
+        let stride = unsafe { std::ptr::read_unaligned(table.nodes.cast::<u32>()) } as usize;
+        if stride < std::mem::size_of::<NodeTable>()
+            || !stride.is_multiple_of(std::mem::align_of::<NodeTable>())
+        {
+            return Err(PluginError::AbiMismatch {
+                path: path_buf,
+                reason: format!(
+                    "its node tables are {stride} bytes, this sous needs {} at least",
+                    std::mem::size_of::<NodeTable>()
+                ),
+            });
+        }
+        let base = table.nodes.cast::<u8>();
+        (0..table.node_count as usize)
+            // SAFETY: `k * stride` stays inside the array of `node_count` tables of `stride` bytes,
+            // and `stride` keeps each table aligned.
+            .map(|k| unsafe { &*base.add(k * stride).cast::<NodeTable>() })
+            .collect()
     };
     let origin = Origin::Plugin {
         package: name.clone(),
@@ -531,13 +551,10 @@ impl Monitor for PluginMonitor {
         self.period
     }
 
-    fn observe(&mut self, obs: &Observation) {
+    fn observe(&mut self, obs: &Observation) -> Result<(), NodeError> {
         self.h.load(obs.t, 0.0, obs.t, obs, None);
-        // An observe failure surfaces at the next update: the instance is then poisoned or erroring.
         let f = self.h.table.observe;
-        if self.h.call(f).is_err() {
-            self.h.poisoned = true;
-        }
+        self.h.call(f)
     }
 
     fn update(&mut self, ctx: &mut MonitorContext<'_>) -> Result<(), NodeError> {

@@ -212,9 +212,15 @@ impl<T> Instance<T> {
         }
         output.event_count = 0;
         let events = &self.blackboard.events()[self.events_seen..];
+        // Events beyond what one call carries go out with the next call.
         for e in events.iter().take(MAX_EVENTS) {
-            let name = self.blackboard.event_name(e.kind).as_bytes();
-            let n = name.len().min(EVENT_NAME_LEN);
+            let name = self.blackboard.event_name(e.kind);
+            // Cut a name too long for the ABI at a character boundary, so it stays valid UTF-8.
+            let mut n = name.len().min(EVENT_NAME_LEN);
+            while !name.is_char_boundary(n) {
+                n -= 1;
+            }
+            let name = name.as_bytes();
             let mut pod = EventPod {
                 t: e.t,
                 name_len: n as u32,
@@ -224,7 +230,7 @@ impl<T> Instance<T> {
             output.events[output.event_count as usize] = pod;
             output.event_count += 1;
         }
-        self.events_seen = self.blackboard.events().len();
+        self.events_seen += output.event_count as usize;
     }
 }
 
@@ -354,8 +360,7 @@ unsafe extern "C" fn monitor_observe<T: PluginNode + Monitor>(
     guard::<T>(inst, |i| {
         let (input, _) = call_ptrs(input, output)?;
         observation_from_input(input, &mut i.obs);
-        i.node.observe(&i.obs);
-        Ok(())
+        i.node.observe(&i.obs).map_err(|e| e.message)
     })
 }
 

@@ -160,19 +160,20 @@ impl Monitor for Gradient {
         0.001
     }
 
-    fn observe(&mut self, obs: &Observation) {
+    fn observe(&mut self, obs: &Observation) -> Result<(), NodeError> {
         let Some((t, v)) = self.signal.sample(obs) else {
-            return;
+            return Ok(());
         };
         self.ring.push(t, v);
         let Some(s) = self.ring.slope(self.window) else {
-            return;
+            return Ok(());
         };
         self.latest_slope = Some(s);
         if s > self.slope && v > self.min_force && t - self.last_event >= self.holdoff {
             self.last_event = t;
             self.pending_event = Some(t);
         }
+        Ok(())
     }
 
     fn update(&mut self, ctx: &mut MonitorContext<'_>) -> Result<(), NodeError> {

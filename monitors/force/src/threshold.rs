@@ -99,7 +99,7 @@ impl Monitor for Threshold {
         0.001
     }
 
-    fn observe(&mut self, obs: &Observation) {
+    fn observe(&mut self, obs: &Observation) -> Result<(), NodeError> {
         if let Some((t, v)) = self.signal.sample(obs) {
             self.pending = Some((t, v));
             if self.armed && v > self.above {
@@ -109,6 +109,7 @@ impl Monitor for Threshold {
                 self.armed = true;
             }
         }
+        Ok(())
     }
 
     fn update(&mut self, ctx: &mut MonitorContext<'_>) -> Result<(), NodeError> {

@@ -623,6 +623,14 @@ impl Decoder<'_> {
                         ast: NodeAst::Fail(None),
                         span,
                     }),
+                    known if NODE_NAMES.contains(&known) => {
+                        self.diags.error(
+                            self.file,
+                            span,
+                            format!("`{known}` needs its arguments: write `{known}(…)`"),
+                        );
+                        None
+                    }
                     other => {
                         self.unknown_node(other, span);
                         None

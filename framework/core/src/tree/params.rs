@@ -168,7 +168,10 @@ pub fn resolve(
     if let Some(name) = s.strip_prefix('-').and_then(whole_reference) {
         return match lookup(name, diags)? {
             Literal::Number(v) => Some(Literal::Number(-v)),
-            Literal::Integer(v) => Some(Literal::Integer(-v)),
+            Literal::Integer(v) => v.checked_neg().map(Literal::Integer).or_else(|| {
+                diags.error(file, node.span, format!("`-${name}` is out of range"));
+                None
+            }),
             other => {
                 diags.error(
                     file,
