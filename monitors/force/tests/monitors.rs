@@ -67,7 +67,7 @@ fn feed(
             obs.arms[0].wrench_t = t;
             next += 0.01;
         }
-        monitor.observe(&obs);
+        monitor.observe(&obs).unwrap();
         let mut ctx = MonitorContext {
             t,
             obs: &obs,
