@@ -241,12 +241,13 @@ pub struct Extractor {
     planner: RealFftPlanner<f64>,
     stft: Stft,
     mel_bank: MelBank,
-    dct: Vec<f64>,
+    dct: spectral::Dct,
     contrast_bands: [ContrastBand; N_CONTRAST],
     chroma_banks: Vec<Option<Box<[f64]>>>,
     cqt_bases: Vec<Option<Box<CqtBasis>>>,
     phi: [[f64; N_CHROMA]; N_TONNETZ],
     power: Vec<f64>,
+    pairs: Vec<[f64; 2]>,
     band: Vec<f64>,
     db: Vec<f64>,
     peak: Vec<f64>,
@@ -298,12 +299,13 @@ impl Extractor {
             window,
             stft,
             mel_bank: MelBank::new(),
-            dct: spectral::dct_matrix(),
+            dct: spectral::Dct::new(frames),
             contrast_bands: spectral::contrast_bands(),
             chroma_banks: (0..=TUNING_BINS).map(|_| None).collect(),
             cqt_bases: (0..=TUNING_BINS).map(|_| None).collect(),
             phi: cqt::tonnetz_matrix(),
             power: vec![0.0; frames * N_BINS],
+            pairs: vec![[0.0; 2]; frames.div_ceil(2) * N_BINS],
             band: Vec::with_capacity(N_BINS),
             db: vec![0.0; frames * N_MELS],
             peak: vec![0.0; frames * N_CONTRAST],
@@ -361,14 +363,23 @@ impl Extractor {
             });
         }
         let frames = self.out.n_frames;
-        self.stft.run(samples, &mut self.power);
+        self.stft.run_pairs(samples, &mut self.pairs);
+        // The other families read the power frame by frame.
+        if families.chroma || families.contrast || families.tonnetz {
+            spectral::deinterleave_pairs(&self.pairs, &mut self.power);
+        }
 
         if families.mfcc || families.mel {
-            for t in 0..frames {
-                self.mel_bank.apply(
-                    &self.power[t * N_BINS..(t + 1) * N_BINS],
-                    &mut self.out.mel[t * N_MELS..(t + 1) * N_MELS],
-                );
+            let mut spare = [0.0; N_MELS];
+            for (pair, mel) in self
+                .pairs
+                .chunks_exact(N_BINS)
+                .zip(self.out.mel.chunks_mut(2 * N_MELS))
+            {
+                let (a, b) = mel.split_at_mut(N_MELS);
+                // An odd last frame has no partner: its second lane goes to `spare`.
+                let b = if b.is_empty() { &mut spare[..] } else { b };
+                self.mel_bank.apply_pair(pair, a, b);
             }
             if families.mel {
                 mean_into(
@@ -382,11 +393,7 @@ impl Extractor {
                 let db = &mut self.db;
                 db.copy_from_slice(&self.out.mel);
                 spectral::power_to_db(db);
-                for t in 0..frames {
-                    let x = &db[t * N_MELS..(t + 1) * N_MELS];
-                    let y = &mut self.out.mfcc[t * N_MFCC..(t + 1) * N_MFCC];
-                    spectral::dct_apply(&self.dct, x, y);
-                }
+                self.dct.apply(db, &mut self.out.mfcc);
                 mean_into(
                     &self.out.mfcc,
                     N_MFCC,

@@ -26,7 +26,7 @@
 //! soundfile does.
 //!
 //! Measured against the golden file (three signals, per-frame values and means, largest error,
-//! absolute or relative above 1): mel 1.0e-15, MFCC 2.0e-13, chroma 2.9e-15, contrast 5.1e-11
+//! absolute or relative above 1): mel 1.3e-15, MFCC 1.7e-13, chroma 3.1e-15, contrast 3.8e-11
 //! (tuning estimates identical).
 //!
 //! # Tonnetz: the constant-Q chroma and its resampler
@@ -85,7 +85,7 @@
 //! # Cost
 //!
 //! One 0.1 s four-channel window on one core of a 2-core Xeon: all 772 audio features about 1 ms
-//! (librosa 0.11: 160 ms), MFCC only about 0.2 ms (librosa: 6.5 ms). See the crate README.
+//! (librosa 0.11: 160 ms), MFCC only about 0.17 ms (librosa: 6.5 ms). See the crate README.
 //!
 //! # Limitations
 //!

@@ -6,6 +6,7 @@ use std::sync::Arc;
 
 use realfft::num_complex::Complex;
 use realfft::{RealFftPlanner, RealToComplex};
+use rustfft::{Fft, FftPlanner};
 
 /// The only sample rate the features are defined for (the paper's contact microphones).
 pub const SAMPLE_RATE: u32 = 44_100;
@@ -49,14 +50,23 @@ pub fn stft_frames(len: usize) -> usize {
     1 + len / HOP
 }
 
-/// The centred, zero-padded, periodic-Hann STFT (`librosa.stft` defaults since 0.9), with its plan and
+/// The centred, zero-padded, periodic-Hann STFT (`librosa.stft` defaults since 0.9), with its plans and
 /// buffers made once.
+///
+/// Frames go through the transform two at a time, as the real and imaginary parts of one complex
+/// 2048-point FFT: the power of both comes out of `Z[k]` and `Z[N - k]` without the twiddle pass of a
+/// real-input FFT, which costs about as much as the butterflies themselves. An odd last frame takes
+/// the real-input transform.
 pub(crate) struct Stft {
-    fft: Arc<dyn RealToComplex<f64>>,
+    real: Arc<dyn RealToComplex<f64>>,
+    pair: Arc<dyn Fft<f64>>,
     window: Vec<f64>,
-    input: Vec<f64>,
+    frame_a: Vec<f64>,
+    frame_b: Vec<f64>,
     output: Vec<Complex<f64>>,
     scratch: Vec<Complex<f64>>,
+    packed: Vec<Complex<f64>>,
+    pair_scratch: Vec<Complex<f64>>,
 }
 
 impl std::fmt::Debug for Stft {
@@ -67,60 +77,137 @@ impl std::fmt::Debug for Stft {
 
 impl Stft {
     pub(crate) fn new(planner: &mut RealFftPlanner<f64>) -> Self {
-        let fft = planner.plan_fft_forward(N_FFT);
-        let input = fft.make_input_vec();
-        let output = fft.make_output_vec();
-        let scratch = fft.make_scratch_vec();
+        let real = planner.plan_fft_forward(N_FFT);
+        let frame_a = real.make_input_vec();
+        let frame_b = real.make_input_vec();
+        let output = real.make_output_vec();
+        let scratch = real.make_scratch_vec();
+        let pair = FftPlanner::new().plan_fft_forward(N_FFT);
+        let pair_scratch = vec![Complex::new(0.0, 0.0); pair.get_inplace_scratch_len()];
         Self {
-            fft,
+            real,
+            pair,
             window: hann_periodic(N_FFT),
-            input,
+            frame_a,
+            frame_b,
             output,
             scratch,
+            packed: vec![Complex::new(0.0, 0.0); N_FFT],
+            pair_scratch,
         }
     }
 
-    /// Power `|D|^2` of every frame of `x`, frame-major (`[t * N_BINS + f]`). Magnitudes are taken
-    /// as square roots only where a feature needs them.
-    pub(crate) fn run(&mut self, x: &[f64], power: &mut [f64]) {
+    /// Power `|D|^2` of every frame of `x`, frame-major (`[t * N_BINS + f]`), through
+    /// [`Stft::run_pairs`] into `pairs`. Magnitudes are taken as square roots only where a feature
+    /// needs them.
+    #[cfg(test)]
+    pub(crate) fn run(&mut self, x: &[f64], pairs: &mut [[f64; 2]], power: &mut [f64]) {
+        self.run_pairs(x, pairs);
+        deinterleave_pairs(pairs, power);
+    }
+
+    /// Power `|D|^2` of every frame of `x`, two frames side by side: `pairs[p * N_BINS + f]` is
+    /// `[|D[f, 2p]|^2, |D[f, 2p + 1]|^2]`, the second zero past the last frame. The mel bank then
+    /// runs over both frames of a pair in one pass.
+    pub(crate) fn run_pairs(&mut self, x: &[f64], pairs: &mut [[f64; 2]]) {
         let frames = stft_frames(x.len());
-        let half = (N_FFT / 2) as isize;
-        for t in 0..frames {
-            let start = (t * HOP) as isize - half;
-            if start >= 0 && start as usize + N_FFT <= x.len() {
+        let mut t = 0;
+        while t + 1 < frames {
+            let start = (t * HOP) as isize - (N_FFT / 2) as isize;
+            if start >= 0 && start as usize + HOP + N_FFT <= x.len() {
+                // Both frames inside the signal: window straight into the packed buffer.
                 let s = start as usize;
-                for ((slot, v), w) in self
-                    .input
-                    .iter_mut()
-                    .zip(&x[s..s + N_FFT])
-                    .zip(&self.window)
-                {
-                    *slot = v * w;
+                let xa = &x[s..s + N_FFT];
+                let xb = &x[s + HOP..s + HOP + N_FFT];
+                for (((z, a), b), w) in self.packed.iter_mut().zip(xa).zip(xb).zip(&self.window) {
+                    *z = Complex::new(a * w, b * w);
                 }
             } else {
-                // Partly in the zero padding: window only the samples that exist.
-                self.input.iter_mut().for_each(|v| *v = 0.0);
-                let first = start.max(0) as usize;
-                let last = ((start + N_FFT as isize).max(0) as usize).min(x.len());
-                if first < last {
-                    let off = (first as isize - start) as usize;
-                    let dst = &mut self.input[off..off + (last - first)];
-                    for ((d, v), w) in dst.iter_mut().zip(&x[first..last]).zip(&self.window[off..])
-                    {
-                        *d = v * w;
-                    }
+                windowed_frame(x, t, &self.window, &mut self.frame_a);
+                windowed_frame(x, t + 1, &self.window, &mut self.frame_b);
+                for ((z, a), b) in self.packed.iter_mut().zip(&self.frame_a).zip(&self.frame_b) {
+                    *z = Complex::new(*a, *b);
                 }
             }
+            self.pair
+                .process_with_scratch(&mut self.packed, &mut self.pair_scratch);
+            split_pair_power(&self.packed, &mut pairs[t / 2 * N_BINS..][..N_BINS]);
+            t += 2;
+        }
+        if t < frames {
+            windowed_frame(x, t, &self.window, &mut self.frame_a);
             // Lengths are fixed by construction, so the transform cannot fail.
-            let _ =
-                self.fft
-                    .process_with_scratch(&mut self.input, &mut self.output, &mut self.scratch);
-            let p = &mut power[t * N_BINS..(t + 1) * N_BINS];
+            let _ = self.real.process_with_scratch(
+                &mut self.frame_a,
+                &mut self.output,
+                &mut self.scratch,
+            );
+            let p = &mut pairs[t / 2 * N_BINS..][..N_BINS];
             // numpy squares hypot(re, im); re² + im² differs in the last bit and is far cheaper.
             for (c, p) in self.output.iter().zip(p.iter_mut()) {
-                *p = c.re * c.re + c.im * c.im;
+                *p = [c.re * c.re + c.im * c.im, 0.0];
             }
         }
+    }
+}
+
+/// Pairs of frames of [`Stft::run_pairs`] to frame-major power (`[t * N_BINS + f]`), as many frames
+/// as `power` holds.
+pub(crate) fn deinterleave_pairs(pairs: &[[f64; 2]], power: &mut [f64]) {
+    for (pair, two) in pairs.chunks_exact(N_BINS).zip(power.chunks_mut(2 * N_BINS)) {
+        let (a, b) = two.split_at_mut(N_BINS.min(two.len()));
+        for (v, p) in a.iter_mut().zip(pair) {
+            *v = p[0];
+        }
+        for (v, p) in b.iter_mut().zip(pair) {
+            *v = p[1];
+        }
+    }
+}
+
+/// Frame `t` of the centred STFT of `x`, windowed, into `dst` (zeros where the frame reaches into
+/// the padding).
+fn windowed_frame(x: &[f64], t: usize, window: &[f64], dst: &mut [f64]) {
+    let half = (N_FFT / 2) as isize;
+    let start = (t * HOP) as isize - half;
+    if start >= 0 && start as usize + N_FFT <= x.len() {
+        let s = start as usize;
+        for ((slot, v), w) in dst.iter_mut().zip(&x[s..s + N_FFT]).zip(window) {
+            *slot = v * w;
+        }
+    } else {
+        dst.iter_mut().for_each(|v| *v = 0.0);
+        let first = start.max(0) as usize;
+        let last = ((start + N_FFT as isize).max(0) as usize).min(x.len());
+        if first < last {
+            let off = (first as isize - start) as usize;
+            let d = &mut dst[off..off + (last - first)];
+            for ((d, v), w) in d.iter_mut().zip(&x[first..last]).zip(&window[off..]) {
+                *d = v * w;
+            }
+        }
+    }
+}
+
+/// Powers of the two real frames packed as `a + i b` into one transform `z`: with `w = Z[N - k]`,
+/// `A[k] = (Z[k] + conj w) / 2` and `B[k] = (Z[k] - conj w) / 2i`, so
+/// `|A|^2 = ((zr + wr)^2 + (zi - wi)^2) / 4` and `|B|^2 = ((zr - wr)^2 + (zi + wi)^2) / 4`.
+fn split_pair_power(z: &[Complex<f64>], out: &mut [[f64; 2]]) {
+    let n = z.len();
+    let h = n / 2;
+    // k = 0 and k = N/2 are their own mirror: A = zr, B = zi.
+    for k in [0, h] {
+        out[k] = [z[k].re * z[k].re, z[k].im * z[k].im];
+    }
+    let lower = &z[1..h];
+    let upper = &z[h + 1..];
+    for ((zk, wk), o) in lower.iter().zip(upper.iter().rev()).zip(&mut out[1..h]) {
+        // As two-lane operations ([re, im]), which map onto one SSE2 register each.
+        let s = [zk.re + wk.re, zk.im + wk.im];
+        let d = [zk.re - wk.re, zk.im - wk.im];
+        let s2 = [s[0] * s[0], s[1] * s[1]];
+        let d2 = [d[0] * d[0], d[1] * d[1]];
+        *o = [0.25 * (s2[0] + d2[1]), 0.25 * (d2[0] + s2[1])];
     }
 }
 
@@ -169,7 +256,7 @@ pub(crate) fn mel_frequencies(n: usize) -> Vec<f64> {
         .collect()
 }
 
-/// `librosa.filters.mel(sr=44100, n_fft=2048)`, stored as one non-zero run per band. The weights are
+/// `librosa.filters.mel(sr=44100, n_fft=2048)`, stored as one run per band (its non-zero weights, zero-padded to whole blocks of four). The weights are
 /// rounded to `f32` twice, as librosa stores the triangle in a float32 array and scales it in place.
 #[derive(Debug, Clone)]
 pub(crate) struct MelBank {
@@ -202,6 +289,17 @@ impl MelBank {
             }
             rows.push((start.unwrap_or(0), weights));
         }
+        // Pad every run with zero weights to a multiple of four (at the end, or at the front where the
+        // end would pass the last bin), so that `apply` runs whole blocks of four without a scalar
+        // tail: most low bands have one to three bins. Zero weights add exact zeros.
+        for (start, w) in rows.iter_mut() {
+            let pad = w.len().next_multiple_of(4) - w.len();
+            let back = pad.min(N_BINS - (*start + w.len()));
+            w.extend(std::iter::repeat_n(0.0, back));
+            let front = pad - back;
+            *start -= front;
+            w.splice(0..0, std::iter::repeat_n(0.0, front));
+        }
         Self { rows }
     }
 
@@ -214,10 +312,23 @@ impl MelBank {
         v
     }
 
-    /// One frame: `out[m] = sum_f W[m, f] * s[f]`.
-    pub(crate) fn apply(&self, s: &[f64], out: &mut [f64]) {
-        for ((start, w), o) in self.rows.iter().zip(out.iter_mut()) {
-            *o = dot(w, &s[*start..*start + w.len()]);
+    /// Two frames side by side (the layout of [`Stft::run_pairs`]): `out_a[m] = sum_f W[m, f] *
+    /// s[f][0]`, `out_b[m]` likewise from `s[f][1]`. Each product serves both frames, with no
+    /// horizontal sums.
+    pub(crate) fn apply_pair(&self, s: &[[f64; 2]], out_a: &mut [f64], out_b: &mut [f64]) {
+        for (((start, w), oa), ob) in self.rows.iter().zip(out_a.iter_mut()).zip(out_b.iter_mut()) {
+            let mut acc = [[0.0f64; 2]; 2];
+            for (w2, s2) in w
+                .chunks_exact(2)
+                .zip(s[*start..*start + w.len()].chunks_exact(2))
+            {
+                for j in 0..2 {
+                    acc[j][0] += w2[j] * s2[j][0];
+                    acc[j][1] += w2[j] * s2[j][1];
+                }
+            }
+            *oa = acc[0][0] + acc[1][0];
+            *ob = acc[0][1] + acc[1][1];
         }
     }
 }
@@ -228,22 +339,65 @@ pub(crate) fn power_to_db(s: &mut [f64]) {
     const DB_PER_NEPER: f64 = 10.0 / std::f64::consts::LN_10;
     const AMIN: f64 = 1e-10;
     const TOP_DB: f64 = 80.0;
-    let mut max = f64::NEG_INFINITY;
-    for v in s.iter_mut() {
-        // `- 10 log10(max(amin, ref))` is `- 0.0` for ref = 1. ln times 10/ln 10 is within an ulp
-        // or two of 10 log10 and cheaper.
-        *v = DB_PER_NEPER * v.max(AMIN).ln();
-        max = max.max(*v);
+    // `- 10 log10(max(amin, ref))` is `- 0.0` for ref = 1. ln times 10/ln 10 is within an ulp or two
+    // of 10 log10 and cheaper. `ln_normal` needs finite input; an infinite power takes `f64::ln`.
+    let finite = s.iter().fold(true, |ok, v| ok & (*v < f64::INFINITY));
+    if finite {
+        // `max(amin, v)` with numpy's result for v < amin; no NaN can reach here.
+        for v in s.iter_mut() {
+            *v = DB_PER_NEPER * ln_normal(if *v > AMIN { *v } else { AMIN });
+        }
+    } else {
+        for v in s.iter_mut() {
+            *v = DB_PER_NEPER * v.max(AMIN).ln();
+        }
     }
-    let floor = max - TOP_DB;
+    let floor = max_of(s) - TOP_DB;
     for v in s.iter_mut() {
-        *v = v.max(floor);
+        *v = if *v > floor { *v } else { floor };
     }
 }
 
-/// The first `N_MFCC` rows of `scipy.fft.dct(type=2, norm="ortho")` of length `N_MELS`, stored
-/// column-major (`[i * N_MFCC + k]`) so that one frame is a sum of scaled columns.
-pub(crate) fn dct_matrix() -> Vec<f64> {
+/// Natural logarithm of a positive, normal, finite `x` (fdlibm's `e_log.c`, error below one ulp),
+/// without its branches for zero, subnormals, infinity and NaN, so that it inlines into the dB loop
+/// instead of a call into libm per value.
+#[inline]
+#[allow(
+    clippy::excessive_precision,
+    reason = "fdlibm's constants as it publishes them; they round to the intended doubles"
+)]
+pub(crate) fn ln_normal(x: f64) -> f64 {
+    const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-01;
+    const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+    const LG1: f64 = 6.666_666_666_666_735_130e-01;
+    const LG2: f64 = 3.999_999_999_940_941_908e-01;
+    const LG3: f64 = 2.857_142_874_366_239_149e-01;
+    const LG4: f64 = 2.222_219_843_214_978_396e-01;
+    const LG5: f64 = 1.818_357_216_161_805_012e-01;
+    const LG6: f64 = 1.531_383_769_920_937_332e-01;
+    const LG7: f64 = 1.479_819_860_511_658_591e-01;
+    let bits = x.to_bits();
+    // Reduce x to 2^k (1 + f) with 1 + f in [sqrt(2)/2, sqrt(2)).
+    let hx = ((bits >> 32) as u32).wrapping_add(0x3ff0_0000 - 0x3fe6_a09e);
+    let k = (hx >> 20) as i32 - 0x3ff;
+    let hx = (hx & 0x000f_ffff) + 0x3fe6_a09e;
+    let m = f64::from_bits((u64::from(hx) << 32) | (bits & 0xffff_ffff));
+    let f = m - 1.0;
+    let hfsq = 0.5 * f * f;
+    let s = f / (2.0 + f);
+    let z = s * s;
+    let w = z * z;
+    let t1 = w * (LG2 + w * (LG4 + w * LG6));
+    let t2 = z * (LG1 + w * (LG3 + w * (LG5 + w * LG7)));
+    let r = t2 + t1;
+    let dk = f64::from(k);
+    s * (hfsq + r) + dk * LN2_LO - hfsq + f + dk * LN2_HI
+}
+
+/// The first `N_MFCC` rows of `scipy.fft.dct(type=2, norm="ortho")` of length `N_MELS`, row-major
+/// (`[k * N_MELS + i]`): the dense form, to check [`Dct`] against.
+#[cfg(test)]
+fn dct_matrix() -> Vec<f64> {
     let n = N_MELS as f64;
     let mut m = vec![0.0; N_MFCC * N_MELS];
     for k in 0..N_MFCC {
@@ -253,46 +407,107 @@ pub(crate) fn dct_matrix() -> Vec<f64> {
             (1.0 / (2.0 * n)).sqrt()
         };
         for i in 0..N_MELS {
-            m[i * N_MFCC + k] = 2.0 * f * (PI * k as f64 * (2 * i + 1) as f64 / (2.0 * n)).cos();
+            m[k * N_MELS + i] = 2.0 * f * (PI * k as f64 * (2 * i + 1) as f64 / (2.0 * n)).cos();
         }
     }
     m
 }
 
-/// `y = D x` for the column-major DCT matrix of [`dct_matrix`].
-pub(crate) fn dct_apply(d: &[f64], x: &[f64], y: &mut [f64]) {
-    // Two halves of 20 outputs, so that the partial sums stay in registers.
-    const H: usize = N_MFCC / 2;
-    for half in 0..2 {
-        let mut acc = [0.0f64; H];
-        for (col, &xi) in d.chunks_exact(N_MFCC).zip(x) {
-            for (a, c) in acc.iter_mut().zip(&col[half * H..(half + 1) * H]) {
-                *a += c * xi;
-            }
-        }
-        y[half * H..(half + 1) * H].copy_from_slice(&acc);
+/// The DCT of the MFCC through a 128-point complex FFT (Makhoul's algorithm): with `v[n] = x[2n]`,
+/// `v[N-1-n] = x[2n+1]` and `V = FFT(v)`, `sum_i x[i] cos(pi k (2i+1) / 2N) = Re(e^{-i pi k / 2N}
+/// V[k])`. Two frames share one transform as its real and imaginary parts. The dense 40 × 128
+/// product costs about four times as much on baseline x86-64, where the FFT library picks AVX at run
+/// time.
+pub(crate) struct Dct {
+    fft: Arc<dyn Fft<f64>>,
+    /// `f_k cos(pi k / 2N)` and `-f_k sin(pi k / 2N)`, `f_k` the ortho scale of row `k`.
+    a: [f64; N_MFCC],
+    b: [f64; N_MFCC],
+    buf: Vec<Complex<f64>>,
+    scratch: Vec<Complex<f64>>,
+}
+
+impl std::fmt::Debug for Dct {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Dct").field("n", &N_MELS).finish()
     }
 }
 
-/// Dot product with eight partial sums (numpy's pairwise block), which also lets it vectorise.
-#[inline]
-pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let n = a.len().min(b.len());
-    let (a, b) = (&a[..n], &b[..n]);
-    let ca = a.chunks_exact(8);
-    let cb = b.chunks_exact(8);
-    let (ra, rb) = (ca.remainder(), cb.remainder());
-    let mut acc = [0.0f64; 8];
-    for (x, y) in ca.zip(cb) {
-        for i in 0..8 {
-            acc[i] += x[i] * y[i];
+impl Dct {
+    pub(crate) fn new(frames: usize) -> Self {
+        let fft = FftPlanner::new().plan_fft_forward(N_MELS);
+        let n = N_MELS as f64;
+        let mut a = [0.0; N_MFCC];
+        let mut b = [0.0; N_MFCC];
+        for k in 0..N_MFCC {
+            let f = if k == 0 {
+                (1.0 / (4.0 * n)).sqrt()
+            } else {
+                (1.0 / (2.0 * n)).sqrt()
+            };
+            let theta = PI * k as f64 / (2.0 * n);
+            a[k] = f * theta.cos();
+            b[k] = -f * theta.sin();
+        }
+        let scratch = vec![Complex::new(0.0, 0.0); fft.get_inplace_scratch_len()];
+        Self {
+            fft,
+            a,
+            b,
+            buf: vec![Complex::new(0.0, 0.0); frames.div_ceil(2) * N_MELS],
+            scratch,
         }
     }
-    let mut s = ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7]));
-    for (x, y) in ra.iter().zip(rb) {
-        s += x * y;
+
+    /// `mfcc[t] = D db[t]` for every frame (`db` frame-major with `N_MELS` values, `mfcc` with
+    /// `N_MFCC`).
+    pub(crate) fn apply(&mut self, db: &[f64], mfcc: &mut [f64]) {
+        const H: usize = N_MELS / 2;
+        let frames = db.len() / N_MELS;
+        let pairs = frames.div_ceil(2);
+        let buf = &mut self.buf[..pairs * N_MELS];
+        for (p, z) in buf.chunks_exact_mut(N_MELS).enumerate() {
+            let x1 = &db[2 * p * N_MELS..][..N_MELS];
+            let x2 = db.get((2 * p + 1) * N_MELS..(2 * p + 2) * N_MELS);
+            let (zl, zh) = z.split_at_mut(H);
+            match x2 {
+                Some(x2) => {
+                    for (((zl, zh), a), b) in zl
+                        .iter_mut()
+                        .zip(zh.iter_mut().rev())
+                        .zip(x1.chunks_exact(2))
+                        .zip(x2.chunks_exact(2))
+                    {
+                        *zl = Complex::new(a[0], b[0]);
+                        *zh = Complex::new(a[1], b[1]);
+                    }
+                }
+                None => {
+                    for ((zl, zh), a) in zl
+                        .iter_mut()
+                        .zip(zh.iter_mut().rev())
+                        .zip(x1.chunks_exact(2))
+                    {
+                        *zl = Complex::new(a[0], 0.0);
+                        *zh = Complex::new(a[1], 0.0);
+                    }
+                }
+            }
+        }
+        self.fft.process_with_scratch(buf, &mut self.scratch);
+        for (p, z) in buf.chunks_exact(N_MELS).enumerate() {
+            let t = 2 * p;
+            // y1 = f Re(c (Z[k] + conj Z[N-k])), y2 = f Re(c (Z[k] - conj Z[N-k]) / i).
+            for k in 0..N_MFCC {
+                let (zk, w) = (z[k], z[(N_MELS - k) % N_MELS]);
+                let (a, b) = (self.a[k], self.b[k]);
+                mfcc[t * N_MFCC + k] = a * (zk.re + w.re) - b * (zk.im - w.im);
+                if t + 1 < frames {
+                    mfcc[(t + 1) * N_MFCC + k] = a * (zk.im + w.im) + b * (zk.re - w.re);
+                }
+            }
+        }
     }
-    s
 }
 
 /// One chroma frame from a bank in the layout of [`chroma_bank`]: `out[c] = sum_k W[c, k] s[k]`.
@@ -759,8 +974,10 @@ mod tests {
         let mut stft = Stft::new(&mut planner);
         for (name, s) in g["signals"].as_object().expect("signals") {
             let y: Vec<f64> = s["signal"].as_array().expect("y").iter().map(f).collect();
-            let mut power = vec![0.0; stft_frames(y.len()) * N_BINS];
-            stft.run(&y, &mut power);
+            let frames = stft_frames(y.len());
+            let mut power = vec![0.0; frames * N_BINS];
+            let mut pairs = vec![[0.0; 2]; frames.div_ceil(2) * N_BINS];
+            stft.run(&y, &mut pairs, &mut power);
             for (frame, key) in [
                 (0, "stft_power_frame0_bins0_16"),
                 (4, "stft_power_frame4_bins0_16"),
@@ -810,6 +1027,67 @@ mod tests {
         );
         let flat = vec![4.0; 700];
         assert_eq!(valley_peak_sqrt(&flat, 15, &mut scratch), (2.0, 2.0));
+    }
+
+    #[test]
+    fn mel_pair_matches_dense_bank() {
+        let bank = MelBank::new();
+        let pairs: Vec<[f64; 2]> = (0..N_BINS)
+            .map(|k| [1.0 + (k as f64 * 0.37).sin(), (k as f64 * 0.011).exp()])
+            .collect();
+        let (mut a, mut b) = ([0.0; N_MELS], [0.0; N_MELS]);
+        bank.apply_pair(&pairs, &mut a, &mut b);
+        for m in 0..N_MELS {
+            let row = bank.dense_row(m);
+            for (lane, got) in [(0, a[m]), (1, b[m])] {
+                let want: f64 = row.iter().zip(&pairs).map(|(w, p)| w * p[lane]).sum();
+                assert!(
+                    (got - want).abs() <= 1e-13 * want.abs(),
+                    "band {m} lane {lane}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn dct_by_fft_matches_dense_matrix() {
+        let d = dct_matrix();
+        for frames in [1, 2, 9] {
+            let db: Vec<f64> = (0..frames * N_MELS)
+                .map(|i| -80.0 + 60.0 * ((i as f64 * 0.731).sin() + (i as f64 * 0.053).cos()))
+                .collect();
+            let mut dct = Dct::new(frames);
+            let mut y = vec![0.0; frames * N_MFCC];
+            dct.apply(&db, &mut y);
+            for t in 0..frames {
+                let x = &db[t * N_MELS..(t + 1) * N_MELS];
+                for k in 0..N_MFCC {
+                    let dense: f64 = (0..N_MELS).map(|i| d[k * N_MELS + i] * x[i]).sum();
+                    let got = y[t * N_MFCC + k];
+                    assert!(
+                        (got - dense).abs() <= 1e-12 * dense.abs().max(1.0),
+                        "{t} {k}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn ln_normal_is_within_an_ulp_of_libm() {
+        // power_to_db sees max(amin, S) >= 1e-10; sweep from there up to 1e12.
+        let mut v: f64 = 1e-10;
+        while v < 1e12 {
+            for x in [v, v.next_up(), f64::from_bits(v.to_bits() | 0xfff)] {
+                let (got, want) = (ln_normal(x), x.ln());
+                assert!(
+                    (got - want).abs() <= 2.5e-16 * want.abs().max(1e-300),
+                    "{x}"
+                );
+            }
+            v *= 1.001_37;
+        }
+        assert_eq!(ln_normal(1.0), 0.0);
     }
 
     #[test]
