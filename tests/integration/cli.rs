@@ -294,3 +294,28 @@ fn bench_cutting_prints_a_time_per_slice_for_each_food() {
         "the paper's figure is shown next to ours: {row}"
     );
 }
+
+#[test]
+fn every_shipped_tree_validates() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let mut checked = 0;
+    for entry in std::fs::read_dir(root.join("trees")).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "ron") {
+            let out = Command::new(env!("CARGO_BIN_EXE_sous"))
+                .current_dir(&root)
+                .args(["validate", path.to_str().unwrap()])
+                .output()
+                .unwrap();
+            assert_eq!(
+                out.status.code(),
+                Some(0),
+                "{}: {:?}",
+                path.display(),
+                text(&out)
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked >= 4, "trees/ holds the shipped trees");
+}
