@@ -456,8 +456,10 @@ impl<'o, B: Backend> Executor<'o, B> {
         }
     }
 
-    /// Ends the run. However it ends, every arm is then held still where it is, with one more command
-    /// (unless the backend has failed and must not be commanded again).
+    /// Ends the run. A run that ends on its own (Success, Failure) has already sent its last commands,
+    /// holds included. A run cut short sends one more: after a time limit, the holds of the skills it
+    /// halted; after a safety stop, a hold of every arm where it is. A backend that has failed is not
+    /// commanded again.
     fn finish(&mut self, status: RunStatus, backend_ok: bool) {
         let t = self.backend.now();
         self.poll_slices(t);
@@ -465,15 +467,16 @@ impl<'o, B: Backend> Executor<'o, B> {
         self.report.t_end = t;
         self.report.halts = self.tree.engine.halt_count();
         self.report.ground_truth = self.backend.ground_truth();
-        self.finished = Some(status);
-        if backend_ok {
+        let cut_short = matches!(status, RunStatus::SafetyStop | RunStatus::TimeLimit);
+        if status == RunStatus::SafetyStop {
             let every_arm: Vec<usize> = (0..self.obs.arms.len()).collect();
             self.commands.begin_writes(u32::MAX, self.report.cycles);
             crate::engine::hold_arms(&every_arm, &self.obs, &mut self.commands);
-            if self.commands.as_slice().iter().all(ArmCommand::is_valid) {
-                // A hold the backend refuses leaves its own stop in force; the run has ended anyway.
-                let _ = self.backend.step(self.commands.as_slice());
-            }
+        }
+        self.finished = Some(status);
+        if backend_ok && cut_short && self.commands.as_slice().iter().all(ArmCommand::is_valid) {
+            // A hold the backend refuses leaves its own stop in force; the run has ended anyway.
+            let _ = self.backend.step(self.commands.as_slice());
         }
     }
 }
