@@ -175,6 +175,13 @@ const CASES: &[Case] = &[
         overrides: &[],
     },
     Case {
+        name: "a file that includes itself",
+        text: "Tree(requires: [\"test\"], include: [\"bad.ron\"], root: Wait(1.0))",
+        at: "\"bad.ron\"",
+        says: "includes itself",
+        overrides: &[],
+    },
+    Case {
         name: "a field given twice",
         text: "Tree(requires: [\"test\"], root: Wait(1.0), root: Wait(2.0))",
         at: "root: Wait(2.0)",
@@ -306,5 +313,26 @@ fn a_type_conflict_on_the_blackboard_is_a_build_error() {
             ":{line}:{col}: blackboard key `food` was declared as text and is now used as number"
         )),
         "{err}"
+    );
+}
+
+#[test]
+fn an_included_file_with_a_root_is_refused_at_its_include() {
+    let (reg, _) = registry();
+    let dir = scratch();
+    write(
+        &dir,
+        "lib.ron",
+        "Tree(params: { \"x\": 1 }, root: Wait(1.0))",
+    );
+    let text = "Tree(requires: [\"test\"],\n  include: [\"lib.ron\"],\n  root: Wait(1.0))";
+    let path = write(&dir, "main.ron", text);
+    let shown = load_tree(&path, &reg, &LoadOptions::default())
+        .unwrap_err()
+        .to_string();
+    let (line, col) = position_of(text, "\"lib.ron\"");
+    assert!(
+        shown.contains(&format!("main.ron:{line}:{col}: `lib.ron` has root, params, but an included file provides subtrees only")),
+        "{shown}"
     );
 }

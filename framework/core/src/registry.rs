@@ -222,6 +222,16 @@ impl Registry {
         }
     }
 
+    /// Names of `kind` close to `name`, full or short, as a hint.
+    pub fn suggest(&self, name: &str, kind: NodeKind) -> Option<String> {
+        let candidates = self
+            .entries
+            .iter()
+            .filter(|e| e.spec.kind == kind)
+            .flat_map(|e| [e.spec.name.as_str(), short_name(&e.spec.name)]);
+        did_you_mean(name, candidates)
+    }
+
     /// The names of every entry of `kind`.
     pub fn names_of(&self, kind: NodeKind) -> Vec<&str> {
         self.entries

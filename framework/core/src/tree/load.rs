@@ -441,11 +441,24 @@ fn collect_subtrees(
         let Some(included) = files.read(&path, Some((file, *span)), diags) else {
             continue;
         };
-        if included.root.is_some() || !included.monitors.is_empty() || !included.params.is_empty() {
-            diags.error(
-                &path,
-                Span::default(),
-                "an included file provides subtrees only: move `root`, `params` and `monitors` into a subtree",
+        let extra: Vec<&str> = [
+            ("root", included.root.is_some()),
+            ("params", !included.params.is_empty()),
+            ("monitors", !included.monitors.is_empty()),
+        ]
+        .iter()
+        .filter(|(_, present)| *present)
+        .map(|(name, _)| *name)
+        .collect();
+        if !extra.is_empty() {
+            diags.error_help(
+                file,
+                *span,
+                format!(
+                    "`{inc}` has {}, but an included file provides subtrees only",
+                    extra.join(", ")
+                ),
+                Some("move them into a subtree of it, or into this tree".into()),
             );
         }
         stack.push(path.clone());
@@ -788,13 +801,16 @@ impl Expander<'_> {
         };
         let entry = match self.registry.lookup(&name.text) {
             Ok(e) => e,
-            Err(LookupError::NotFound { hint }) => {
+            Err(LookupError::NotFound { .. }) => {
+                // Suggest only nodes of the kind the tree asks for.
                 let names = self.registry.names_of(want);
                 self.diags.error_help(
                     file,
                     name.span,
                     format!("unknown {word} `{}`", name.text),
-                    hint.or_else(|| Some(format!("the {word}s are: {}", names.join(", ")))),
+                    self.registry
+                        .suggest(&name.text, want)
+                        .or_else(|| Some(format!("the {word}s are: {}", names.join(", ")))),
                 );
                 return None;
             }
@@ -1006,13 +1022,15 @@ impl Expander<'_> {
                 );
                 return None;
             }
-            Err(LookupError::NotFound { hint }) => {
+            Err(LookupError::NotFound { .. }) => {
                 let names = self.registry.names_of(NodeKind::Monitor);
                 self.diags.error_help(
                     file,
                     m.kind.span,
                     format!("unknown monitor `{}`", m.kind.text),
-                    hint.or_else(|| Some(format!("the monitors are: {}", names.join(", ")))),
+                    self.registry
+                        .suggest(&m.kind.text, NodeKind::Monitor)
+                        .or_else(|| Some(format!("the monitors are: {}", names.join(", ")))),
                 );
                 return None;
             }
