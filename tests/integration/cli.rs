@@ -319,3 +319,72 @@ fn every_shipped_tree_validates() {
     }
     assert!(checked >= 4, "trees/ holds the shipped trees");
 }
+
+/// `robots/sim.ron` with `faults` replaced, written to a scratch folder.
+fn faulty_setup(fault: &str) -> PathBuf {
+    let robots = Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots");
+    let text = std::fs::read_to_string(robots.join("sim.ron")).unwrap();
+    let text = text
+        .replace(
+            "urdf: \"panda.urdf\"",
+            &format!("urdf: {:?}", robots.join("panda.urdf")),
+        )
+        .replace(
+            "foods_dir: \"../foods\"",
+            &format!("foods_dir: {:?}", robots.join("../foods")),
+        )
+        .replace("    faults: [],", &format!("    faults: [{fault}],"));
+    assert!(text.contains(fault), "the fault went into the setup");
+    write(&scratch(), "faulty.ron", &text)
+}
+
+#[test]
+fn every_simulated_sensor_fault_stops_the_run_safely() {
+    let tree = Path::new(env!("CARGO_MANIFEST_DIR")).join("../trees/touch.ron");
+    for (fault, says) in [
+        (
+            "MicDropout(mic: \"board_a\", start: 1.0, duration: None)",
+            "microphone 2 has dropped out",
+        ),
+        (
+            "WrenchStall(arm: \"knife\", start: 1.0, duration: None)",
+            "wrench stream has not updated",
+        ),
+        (
+            "NanSample(stream: Wrench(\"knife\"), at: 1.0)",
+            "non-finite state or wrench",
+        ),
+        (
+            "NanSample(stream: Mic(\"tong\"), at: 1.0)",
+            "microphone sample is not finite",
+        ),
+        (
+            "WrenchSpike(arm: \"knife\", at: 1.0, force: (0.0, 0.0, 80.0))",
+            "above the 50.0 N safety limit",
+        ),
+    ] {
+        let dir = scratch();
+        let summary = dir.join("s.json");
+        let setup = faulty_setup(fault);
+        let out = sous(&[
+            "run",
+            tree.to_str().unwrap(),
+            "--robot",
+            setup.to_str().unwrap(),
+            "--summary",
+            summary.to_str().unwrap(),
+            "--quiet",
+        ]);
+        let (stdout, err) = text(&out);
+        assert_eq!(out.status.code(), Some(1), "{fault}: {stdout}{err}");
+        assert!(
+            err.contains("safety stop") && err.contains(says),
+            "{fault}: {err}"
+        );
+        let s: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
+        assert_eq!(s["status"], "safety_stop", "{fault}");
+        let t = s["safety_stops"][0]["t"].as_f64().unwrap();
+        assert!((1.0..1.06).contains(&t), "{fault}: stopped at {t} s");
+    }
+}
