@@ -9,6 +9,15 @@ use sous_framework::summary::summarize;
 use std::path::PathBuf;
 use std::time::Instant;
 
+/// Prints a line of progress. A closed stdout (the output piped into `head`) must not stop a run
+/// that is moving a robot, so write errors are ignored.
+macro_rules! say {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), $($arg)*);
+    }};
+}
+
 /// Arguments of `sous run`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -52,7 +61,7 @@ pub fn run(args: Args) -> CliResult {
         }
     });
     if !quiet {
-        println!(
+        say!(
             "running {tree_name} on {} ({} arms)",
             info.name,
             info.arms.len()
@@ -104,6 +113,48 @@ fn failure_reason(s: &sous_framework::summary::RunSummary, default: &str) -> Str
     }
 }
 
+/// A leaf's path as a person reads it: the subtrees it is in, then the leaf
+/// (`slice › slice_to_board › slice_dmp`). Composites and decorators are left out; the recording and
+/// the summary keep the full path.
+fn short_path(path: &str) -> String {
+    const STRUCTURE: &[&str] = &[
+        "root",
+        "Until",
+        "Until.condition",
+        "Repeat",
+        "Retry",
+        "Timeout",
+        "Invert",
+        "ForceSuccess",
+        "ForceFailure",
+    ];
+    let Some((within, leaf)) = path.rsplit_once('/') else {
+        return path.to_string();
+    };
+    let mut parts: Vec<&str> = within
+        .split('/')
+        .filter(|s| !s.is_empty() && !s.contains(['[', '(']) && !STRUCTURE.contains(s))
+        .collect();
+    parts.push(leaf);
+    parts.join(" › ")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::short_path;
+
+    #[test]
+    fn progress_names_a_leaf_by_its_subtrees() {
+        let p = "root/Parallel(Race)[1]/Sequence[2]/Repeat/slice/Sequence[1]/Fallback[0]/slice_to_board/Until/Parallel(Race)[0]/slice_dmp";
+        assert_eq!(short_path(p), "slice › slice_to_board › slice_dmp");
+        assert_eq!(
+            short_path("root/Sequence[1]/Fail(\"too soft\")"),
+            "Fail(\"too soft\")"
+        );
+        assert_eq!(short_path("root/move_to"), "move_to");
+    }
+}
+
 fn print_progress(p: &Progress<'_>) {
     match p {
         Progress::Leaf {
@@ -111,52 +162,57 @@ fn print_progress(p: &Progress<'_>) {
             path,
             error,
         } => {
+            let path = short_path(path);
             let t = transition.t;
             match transition.kind {
-                TransitionKind::Started => println!("[{t:8.3} s] ▶ {path}"),
-                TransitionKind::Succeeded => println!("[{t:8.3} s] ✔ {path}"),
-                TransitionKind::Failed => println!("[{t:8.3} s] ✘ {path}"),
-                TransitionKind::Halted => println!("[{t:8.3} s] ■ {path} (halted)"),
+                TransitionKind::Started => say!("[{t:8.3} s] ▶ {path}"),
+                TransitionKind::Succeeded => say!("[{t:8.3} s] ✔ {path}"),
+                TransitionKind::Failed => say!("[{t:8.3} s] ✘ {path}"),
+                TransitionKind::Halted => say!("[{t:8.3} s] ■ {path} (halted)"),
                 TransitionKind::Error => {
-                    println!("[{t:8.3} s] ✘ {path}: {}", error.unwrap_or("error"))
+                    say!("[{t:8.3} s] ✘ {path}: {}", error.unwrap_or("error"))
                 }
             }
         }
-        Progress::Event { t, kind, source } => println!("[{t:8.3} s] ● event {kind} from {source}"),
-        Progress::Safety(stop) => println!("[{:8.3} s] ⚠ safety stop: {}", stop.t, stop.reason),
+        Progress::Event { t, kind, source } => say!("[{t:8.3} s] ● event {kind} from {source}"),
+        Progress::Safety(stop) => say!("[{:8.3} s] ⚠ safety stop: {}", stop.t, stop.reason),
     }
 }
 
 fn print_table(s: &sous_framework::summary::RunSummary) {
-    println!();
-    println!(
+    say!();
+    say!(
         "{:<22} {}",
         "status",
         format!("{:?}", s.status).to_lowercase()
     );
-    println!(
+    say!(
         "{:<22} {:.3} s robot time, {:.3} s wall time",
-        "duration", s.sim_time_s, s.wall_time_s
+        "duration",
+        s.sim_time_s,
+        s.wall_time_s
     );
-    println!("{:<22} {}", "cycles", s.cycles);
+    say!("{:<22} {}", "cycles", s.cycles);
     for (arm, f) in &s.peak_force_n {
-        println!("{:<22} {f:.1} N", format!("peak force ({arm})"));
+        say!("{:<22} {f:.1} N", format!("peak force ({arm})"));
     }
-    println!("{:<22} {}", "events", s.events.len());
-    println!("{:<22} {}", "halts", s.halts);
+    say!("{:<22} {}", "events", s.events.len());
+    say!("{:<22} {}", "halts", s.halts);
     if let Some(f) = &s.food_true {
-        println!("{:<22} {f}", "food");
+        say!("{:<22} {f}", "food");
     }
     if let Some(f) = &s.food_predicted {
-        println!("{:<22} {f}", "food recognised");
+        say!("{:<22} {f}", "food recognised");
     }
     if !s.slices.is_empty() {
-        println!(
+        say!(
             "\n{:>5}  {:>9}  {:>14}",
-            "slice", "time (s)", "thickness (mm)"
+            "slice",
+            "time (s)",
+            "thickness (mm)"
         );
         for (i, sl) in s.slices.iter().enumerate() {
-            println!(
+            say!(
                 "{:>5}  {:>9.3}  {:>14.2}",
                 i + 1,
                 sl.t,
@@ -165,6 +221,6 @@ fn print_table(s: &sous_framework::summary::RunSummary) {
         }
     }
     for stop in &s.safety_stops {
-        println!("{:<22} at {:.3} s: {}", "safety stop", stop.t, stop.reason);
+        say!("{:<22} at {:.3} s: {}", "safety stop", stop.t, stop.reason);
     }
 }
