@@ -139,22 +139,6 @@ fn short_path(path: &str) -> String {
     parts.join(" › ")
 }
 
-#[cfg(test)]
-mod tests {
-    use super::short_path;
-
-    #[test]
-    fn progress_names_a_leaf_by_its_subtrees() {
-        let p = "root/Parallel(Race)[1]/Sequence[2]/Repeat/slice/Sequence[1]/Fallback[0]/slice_to_board/Until/Parallel(Race)[0]/slice_dmp";
-        assert_eq!(short_path(p), "slice › slice_to_board › slice_dmp");
-        assert_eq!(
-            short_path("root/Sequence[1]/Fail(\"too soft\")"),
-            "Fail(\"too soft\")"
-        );
-        assert_eq!(short_path("root/move_to"), "move_to");
-    }
-}
-
 fn print_progress(p: &Progress<'_>) {
     match p {
         Progress::Leaf {
@@ -222,5 +206,21 @@ fn print_table(s: &sous_framework::summary::RunSummary) {
     }
     for stop in &s.safety_stops {
         say!("{:<22} at {:.3} s: {}", "safety stop", stop.t, stop.reason);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::short_path;
+
+    #[test]
+    fn progress_names_a_leaf_by_its_subtrees() {
+        let p = "root/Parallel(Race)[1]/Sequence[2]/Repeat/slice/Sequence[1]/Fallback[0]/slice_to_board/Until/Parallel(Race)[0]/slice_dmp";
+        assert_eq!(short_path(p), "slice › slice_to_board › slice_dmp");
+        assert_eq!(
+            short_path("root/Sequence[1]/Fail(\"too soft\")"),
+            "Fail(\"too soft\")"
+        );
+        assert_eq!(short_path("root/move_to"), "move_to");
     }
 }
