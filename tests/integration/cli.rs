@@ -12,6 +12,19 @@ fn sous(args: &[&str]) -> Output {
         .expect("sous runs")
 }
 
+/// `sous` run from the project root, as a user in a fresh clone runs it.
+fn sous_in_project(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_sous"))
+        .current_dir(project_root())
+        .args(args)
+        .output()
+        .expect("sous runs")
+}
+
+fn project_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
 fn setup() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots/sim.ron")
 }
@@ -272,14 +285,9 @@ fn a_file_of_subtrees_validates_on_its_own_but_does_not_run() {
 
 #[test]
 fn bench_cutting_prints_a_time_per_slice_for_each_food() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let out = Command::new(env!("CARGO_BIN_EXE_sous"))
-        .current_dir(&root)
-        .args([
-            "bench", "cutting", "--trials", "1", "--slices", "1", "--foods", "carrot",
-        ])
-        .output()
-        .unwrap();
+    let out = sous_in_project(&[
+        "bench", "cutting", "--trials", "1", "--slices", "1", "--foods", "carrot",
+    ]);
     let (stdout, err) = text(&out);
     assert_eq!(out.status.code(), Some(0), "{stdout}{err}");
     let row = stdout
@@ -297,16 +305,11 @@ fn bench_cutting_prints_a_time_per_slice_for_each_food() {
 
 #[test]
 fn every_shipped_tree_validates() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let mut checked = 0;
-    for entry in std::fs::read_dir(root.join("trees")).unwrap() {
+    for entry in std::fs::read_dir(project_root().join("trees")).unwrap() {
         let path = entry.unwrap().path();
         if path.extension().is_some_and(|e| e == "ron") {
-            let out = Command::new(env!("CARGO_BIN_EXE_sous"))
-                .current_dir(&root)
-                .args(["validate", path.to_str().unwrap()])
-                .output()
-                .unwrap();
+            let out = sous_in_project(&["validate", path.to_str().unwrap()]);
             assert_eq!(
                 out.status.code(),
                 Some(0),
