@@ -78,6 +78,8 @@ def main():
     rs_all = criterion_median("all_772")
     rs_mfcc = criterion_median("mfcc_160")
     rs_poly = criterion_median("all_772_polyphase")
+    rs_all_portable = criterion_median("all_772_portable")
+    rs_mfcc_portable = criterion_median("mfcc_160_portable")
     cpu = platform.processor() or platform.machine()
     try:
         with open("/proc/cpuinfo") as fh:
@@ -93,6 +95,12 @@ def main():
               f"{rs:9.4f} ms ({mad:.4f}) {lib[0] / rs:8.0f}x")
     print(f"{'(tonnetz with polyphase CQT)':28} {'':>30} {rs_poly[0]:9.4f} ms ({rs_poly[1]:.4f}) "
           f"{lib_all[0] / rs_poly[0]:8.0f}x")
+    # The portable code path on the same input (the AVX-512 front end off), for CPUs without it.
+    for label, (rs, mad), lib in (("(all 772, portable path)", rs_all_portable, lib_all),
+                                  ("(MFCC only, portable path)", rs_mfcc_portable, lib_mfcc)):
+        print(f"{label:28} {'':>30} {rs:9.4f} ms ({mad:.4f}) {lib[0] / rs:8.0f}x")
+    avx512 = all(f in open("/proc/cpuinfo").read() for f in ("avx512f", "avx512dq"))
+    print(f"AVX-512 F and DQ on this CPU: {'yes (the first rows use them)' if avx512 else 'no'}")
 
 
 if __name__ == "__main__":

@@ -34,12 +34,28 @@ fn noise(channels: usize, n: usize) -> Vec<Vec<f64>> {
 fn bench(c: &mut Criterion) {
     let x = noise(4, 4410);
     let mut group = c.benchmark_group("window_0.1s_4ch");
-    for (name, fam, resampler) in [
-        ("all_772", Families::ALL, CqtResampler::Sinc),
-        ("mfcc_160", Families::MFCC, CqtResampler::Sinc),
-        ("all_772_polyphase", Families::ALL, CqtResampler::Polyphase),
+    for (name, fam, resampler, portable) in [
+        ("all_772", Families::ALL, CqtResampler::Sinc, false),
+        ("mfcc_160", Families::MFCC, CqtResampler::Sinc, false),
+        (
+            "all_772_polyphase",
+            Families::ALL,
+            CqtResampler::Polyphase,
+            false,
+        ),
+        // The portable code path on the same input, for the ratio on CPUs with AVX-512.
+        ("all_772_portable", Families::ALL, CqtResampler::Sinc, true),
+        (
+            "mfcc_160_portable",
+            Families::MFCC,
+            CqtResampler::Sinc,
+            true,
+        ),
     ] {
         let mut ex = Extractor::with_resampler(4410, resampler).expect("extractor");
+        if portable {
+            ex = ex.portable();
+        }
         // Warm the tuning caches for this input, as a monitor is warm after its first windows.
         for ch in &x {
             let _ = ex.compute(ch, fam);

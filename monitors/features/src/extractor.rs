@@ -240,6 +240,9 @@ pub struct Extractor {
     window: usize,
     planner: RealFftPlanner<f64>,
     stft: Stft,
+    /// The AVX-512 front end, where the CPU has it.
+    #[cfg(target_arch = "x86_64")]
+    fast: Option<crate::avx512::Avx512FrontEnd>,
     mel_bank: MelBank,
     dct: spectral::Dct,
     contrast_bands: [ContrastBand; N_CONTRAST],
@@ -293,19 +296,40 @@ impl Extractor {
         }
         let mut planner = RealFftPlanner::new();
         let stft = Stft::new(&mut planner);
+        let mel_bank = MelBank::new();
         let frames = spectral::stft_frames(window);
         let cqt_frames = cqt::cqt_frames(window);
+        #[cfg(target_arch = "x86_64")]
+        let fast = crate::avx512::Avx512::detect().map(|token| {
+            crate::avx512::Avx512FrontEnd::new(
+                token,
+                &spectral::hann_periodic(spectral::N_FFT),
+                &mel_bank,
+                window,
+            )
+        });
+        // The portable STFT's buffer, only where that STFT runs.
+        #[cfg(target_arch = "x86_64")]
+        let pairs_len = if fast.is_some() {
+            0
+        } else {
+            frames.div_ceil(2) * N_BINS
+        };
+        #[cfg(not(target_arch = "x86_64"))]
+        let pairs_len = frames.div_ceil(2) * N_BINS;
         Ok(Self {
             window,
+            #[cfg(target_arch = "x86_64")]
+            fast,
             stft,
-            mel_bank: MelBank::new(),
+            mel_bank,
             dct: spectral::Dct::new(frames),
             contrast_bands: spectral::contrast_bands(),
             chroma_banks: (0..=TUNING_BINS).map(|_| None).collect(),
             cqt_bases: (0..=TUNING_BINS).map(|_| None).collect(),
             phi: cqt::tonnetz_matrix(),
             power: vec![0.0; frames * N_BINS],
-            pairs: vec![[0.0; 2]; frames.div_ceil(2) * N_BINS],
+            pairs: vec![[0.0; 2]; pairs_len],
             band: Vec::with_capacity(N_BINS),
             db: vec![0.0; frames * N_MELS],
             peak: vec![0.0; frames * N_CONTRAST],
@@ -315,6 +339,39 @@ impl Extractor {
             out: ChannelFeatures::new(frames, cqt_frames),
             planner,
         })
+    }
+
+    /// The same extractor on the portable code path, even where the CPU has AVX-512, to compare the
+    /// two. The powers and mel bands agree to the rounding of a different FFT (1e-15 of the
+    /// largest); chroma and tonnetz can differ by much more where that rounding tips the tuning
+    /// estimate into another bin, which happens only for nearly flat spectra (an impulse), whose
+    /// tuning is ill-defined.
+    pub fn portable(self) -> Self {
+        #[cfg(target_arch = "x86_64")]
+        {
+            let mut ex = self;
+            if ex.fast.take().is_some() {
+                ex.pairs = vec![[0.0; 2]; spectral::stft_frames(ex.window).div_ceil(2) * N_BINS];
+            }
+            ex
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            self
+        }
+    }
+
+    /// Whether this extractor runs the AVX-512 front end (the STFT, the mel bank and
+    /// `power_to_db`; the rest is the portable code on every CPU).
+    pub fn uses_avx512(&self) -> bool {
+        #[cfg(target_arch = "x86_64")]
+        {
+            self.fast.is_some()
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            false
+        }
     }
 
     /// Samples per window.
@@ -355,7 +412,10 @@ impl Extractor {
                 got: samples.len(),
             });
         }
-        if let Some((index, &value)) = samples.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        // The whole-slice test vectorizes; the search for the culprit runs only when it fails.
+        if !self.all_finite(samples)
+            && let Some((index, &value)) = samples.iter().enumerate().find(|(_, v)| !v.is_finite())
+        {
             return Err(FeatureError::NonFinite {
                 channel: 0,
                 index,
@@ -363,24 +423,11 @@ impl Extractor {
             });
         }
         let frames = self.out.n_frames;
-        self.stft.run_pairs(samples, &mut self.pairs);
-        // The other families read the power frame by frame.
-        if families.chroma || families.contrast || families.tonnetz {
-            spectral::deinterleave_pairs(&self.pairs, &mut self.power);
-        }
+        let need_power = families.chroma || families.contrast || families.tonnetz;
+        let need_mel = families.mfcc || families.mel;
+        self.power_and_mel(samples, need_power, need_mel);
 
-        if families.mfcc || families.mel {
-            let mut spare = [0.0; N_MELS];
-            for (pair, mel) in self
-                .pairs
-                .chunks_exact(N_BINS)
-                .zip(self.out.mel.chunks_mut(2 * N_MELS))
-            {
-                let (a, b) = mel.split_at_mut(N_MELS);
-                // An odd last frame has no partner: its second lane goes to `spare`.
-                let b = if b.is_empty() { &mut spare[..] } else { b };
-                self.mel_bank.apply_pair(pair, a, b);
-            }
+        if need_mel {
             if families.mel {
                 mean_into(
                     &self.out.mel,
@@ -390,10 +437,9 @@ impl Extractor {
             }
             if families.mfcc {
                 // power_to_db sees the whole (128 × frames) matrix of this channel: one floor for all.
-                let db = &mut self.db;
-                db.copy_from_slice(&self.out.mel);
-                spectral::power_to_db(db);
-                self.dct.apply(db, &mut self.out.mfcc);
+                self.db.copy_from_slice(&self.out.mel);
+                self.power_to_db_of_db();
+                self.dct.apply(&self.db, &mut self.out.mfcc);
                 mean_into(
                     &self.out.mfcc,
                     N_MFCC,
@@ -475,6 +521,60 @@ impl Extractor {
             );
         }
         Ok(&self.out)
+    }
+
+    /// The power STFT of `samples`, into `self.power` (frame-major) if `power`, and its mel bands
+    /// into `self.out.mel` if `mel`; on the AVX-512 path where there is one.
+    fn power_and_mel(&mut self, samples: &[f64], power: bool, mel: bool) {
+        #[cfg(target_arch = "x86_64")]
+        if let Some(fast) = &mut self.fast {
+            fast.stft(samples);
+            if power {
+                fast.power(&mut self.power);
+            }
+            if mel {
+                fast.mel(&mut self.out.mel);
+            }
+            return;
+        }
+        self.stft.run_pairs(samples, &mut self.pairs);
+        // The other families read the power frame by frame.
+        if power {
+            spectral::deinterleave_pairs(&self.pairs, &mut self.power);
+        }
+        if mel {
+            let mut spare = [0.0; N_MELS];
+            for (pair, mel) in self
+                .pairs
+                .chunks_exact(N_BINS)
+                .zip(self.out.mel.chunks_mut(2 * N_MELS))
+            {
+                let (a, b) = mel.split_at_mut(N_MELS);
+                // An odd last frame has no partner: its second lane goes to `spare`.
+                let b = if b.is_empty() { &mut spare[..] } else { b };
+                self.mel_bank.apply_pair(pair, a, b);
+            }
+        }
+    }
+
+    /// Whether every sample is finite.
+    fn all_finite(&self, samples: &[f64]) -> bool {
+        #[cfg(target_arch = "x86_64")]
+        if let Some(fast) = &self.fast {
+            return crate::avx512::all_finite(fast.token(), samples);
+        }
+        samples.iter().fold(true, |ok, v| ok & v.is_finite())
+    }
+
+    /// `power_to_db` of one channel's mel matrix in `self.db`, on the AVX-512 path where there is
+    /// one.
+    fn power_to_db_of_db(&mut self) {
+        #[cfg(target_arch = "x86_64")]
+        if let Some(fast) = &self.fast {
+            crate::avx512::power_to_db(fast.token(), &mut self.db);
+            return;
+        }
+        spectral::power_to_db(&mut self.db);
     }
 
     /// The features of the last [`Extractor::compute`].

@@ -22,12 +22,18 @@
 //! | tonnetz | `feature.tonnetz(y, sr)` (constant-Q chroma), resampler below | CQT frames |
 //!
 //! Front end: `n_fft` 2048, hop 512, periodic Hann, centred with zero padding (librosa >= 0.9), in
-//! `f64` with `realfft`. Input is float64; a WAV file's integer samples are scaled by `2^(bits-1)` as
-//! soundfile does.
+//! `f64`. Input is float64; a WAV file's integer samples are scaled by `2^(bits-1)` as soundfile
+//! does.
+//!
+//! Two code paths compute it. On CPUs with AVX-512 (F and DQ, detected at run time) the STFT, the
+//! mel bank and `power_to_db` run on this crate's own AVX-512 kernels, an FFT written for the 2048
+//! points of librosa's frames among them, about twice as fast as the portable path; elsewhere, or
+//! with [`Extractor::portable`], the portable path runs (`realfft`/`rustfft` and plain loops). The
+//! tests hold both to the golden file and to each other.
 //!
 //! Measured against the golden file (three signals, per-frame values and means, largest error,
-//! absolute or relative above 1): mel 1.3e-15, MFCC 1.7e-13, chroma 3.1e-15, contrast 3.8e-11
-//! (tuning estimates identical).
+//! absolute or relative above 1), on either path: mel 1.9e-15, MFCC 1.8e-13, chroma 3.2e-15,
+//! contrast 3.8e-11 (tuning estimates identical).
 //!
 //! # Tonnetz: the constant-Q chroma and its resampler
 //!
@@ -100,6 +106,12 @@
 //! * Tonnetz is not bit-for-bit default librosa (libsoxr is not linked); see above.
 //! * Only librosa's default parameters (the paper's) are implemented, not the general API.
 
+#[cfg(target_arch = "x86_64")]
+#[allow(
+    unsafe_code,
+    reason = "AVX-512 loads, stores and the calls into target-feature functions, behind a CPU check"
+)]
+mod avx512;
 mod cqt;
 mod error;
 mod extractor;

@@ -303,6 +303,12 @@ impl MelBank {
         Self { rows }
     }
 
+    /// Each band's first bin and its weights (zero-padded to whole blocks of four).
+    #[cfg(target_arch = "x86_64")]
+    pub(crate) fn rows(&self) -> impl Iterator<Item = (usize, &[f64])> {
+        self.rows.iter().map(|(start, w)| (*start, w.as_slice()))
+    }
+
     /// Dense row `i` of the bank (for checks).
     #[cfg(test)]
     fn dense_row(&self, i: usize) -> Vec<f64> {
@@ -348,9 +354,15 @@ pub(crate) fn power_to_db(s: &mut [f64]) {
             *v = DB_PER_NEPER * ln_normal(if *v > AMIN { *v } else { AMIN });
         }
     } else {
-        for v in s.iter_mut() {
-            *v = DB_PER_NEPER * v.max(AMIN).ln();
-        }
+        // numpy's `maximum` and `max` propagate NaN, so one NaN power makes every value NaN; an
+        // infinite power makes the maximum infinite and, through the floor, every value infinite.
+        let all = if s.iter().any(|v| v.is_nan()) {
+            f64::NAN
+        } else {
+            f64::INFINITY
+        };
+        s.iter_mut().for_each(|v| *v = all);
+        return;
     }
     let floor = max_of(s) - TOP_DB;
     for v in s.iter_mut() {

@@ -59,14 +59,22 @@ fn every_golden_signal_matches_librosa() {
     let g = golden();
     let signals = g["signals"].as_object().expect("signals");
     assert_eq!(signals.len(), 3);
-    let mut ex = Extractor::new(4410).expect("extractor");
+    // Both code paths: the AVX-512 front end where the CPU has it, and the portable one.
+    let mut paths = [
+        ("", Extractor::new(4410).expect("extractor")),
+        (
+            "portable ",
+            Extractor::new(4410).expect("extractor").portable(),
+        ),
+    ];
     let mut ex_poly = Extractor::with_resampler(4410, CqtResampler::Polyphase).expect("extractor");
     let mut report = String::new();
-    let mut worst = BTreeMap::<&str, f64>::new();
-    let mut note = |report: &mut String, name: &str, what: &'static str, e: f64| {
-        report.push_str(&format!("{name:22} {what:34} {e:.2e}\n"));
-        let w = worst.entry(what).or_default();
-        *w = w.max(e);
+    let mut worst = BTreeMap::<String, (&'static str, f64)>::new();
+    let mut note = |report: &mut String, name: &str, path: &str, what: &'static str, e: f64| {
+        let key = format!("{path}{what}");
+        report.push_str(&format!("{name:22} {key:43} {e:.2e}\n"));
+        let w = worst.entry(key).or_insert((what, 0.0));
+        w.1 = w.1.max(e);
     };
     for (name, s) in signals {
         let y = floats(&s["signal"]);
@@ -75,42 +83,71 @@ fn every_golden_signal_matches_librosa() {
             let k = fam.name();
             serde_json::json!({"frames": direct["frames"][k], "mean": direct["mean"][k]})
         };
-        let f = ex.compute(&y, Families::ALL).expect("features");
-        for fam in Family::ALL {
-            note(
-                &mut report,
-                name,
-                fam.name(),
-                family_err(f, fam, &reference(fam)),
+        for (path, ex) in &mut paths {
+            let f = ex.compute(&y, Families::ALL).expect("features");
+            for fam in Family::ALL {
+                let e = family_err(f, fam, &reference(fam));
+                note(&mut report, name, path, fam.name(), e);
+            }
+            let concat = max_err(f.means(), &floats(&direct["mean_concat_193"]));
+            note(&mut report, name, path, "mean_concat_193", concat);
+            let inter = &s["intermediates"];
+            let want_chroma = inter["estimate_tuning_chroma_stft"].as_f64().unwrap_or(9.0);
+            let want_cqt = inter["estimate_tuning_chroma_cqt_bpo36"]
+                .as_f64()
+                .unwrap_or(9.0);
+            assert!(
+                (f.tuning_chroma() - want_chroma).abs() < 1e-12,
+                "{path}{name}"
             );
+            assert!((f.tuning_cqt() - want_cqt).abs() < 1e-12, "{path}{name}");
         }
-        let concat = max_err(f.means(), &floats(&direct["mean_concat_193"]));
-        note(&mut report, name, "mean_concat_193", concat);
-        let inter = &s["intermediates"];
-        let want_chroma = inter["estimate_tuning_chroma_stft"].as_f64().unwrap_or(9.0);
-        let want_cqt = inter["estimate_tuning_chroma_cqt_bpo36"]
-            .as_f64()
-            .unwrap_or(9.0);
-        assert!((f.tuning_chroma() - want_chroma).abs() < 1e-12, "{name}");
-        assert!((f.tuning_cqt() - want_cqt).abs() < 1e-12, "{name}");
 
         let p = ex_poly
             .compute(&y, Families::only(Family::Tonnetz))
             .expect("features");
         let poly = &s["tonnetz_variants"]["cqt_polyphase"];
         let e = family_err(p, Family::Tonnetz, poly);
-        note(&mut report, name, "polyphase: tonnetz vs librosa poly", e);
+        note(
+            &mut report,
+            name,
+            "",
+            "polyphase: tonnetz vs librosa poly",
+            e,
+        );
         let e = family_err(p, Family::Tonnetz, &reference(Family::Tonnetz));
-        note(&mut report, name, "polyphase: tonnetz vs default", e);
+        note(&mut report, name, "", "polyphase: tonnetz vs default", e);
     }
     eprintln!("{report}");
-    for (what, e) in &worst {
+    for (key, (what, e)) in &worst {
         let tol = match *what {
             "tonnetz" | "mean_concat_193" => TONNETZ_TOL_DEFAULT,
             "polyphase: tonnetz vs librosa poly" => TONNETZ_TOL_POLYPHASE,
             "polyphase: tonnetz vs default" => TONNETZ_TOL_POLYPHASE_DEFAULT,
             _ => TOL,
         };
-        assert!(*e <= tol, "{what}: {e:.3e} > {tol:.0e}\n{report}");
+        assert!(*e <= tol, "{key}: {e:.3e} > {tol:.0e}\n{report}");
+    }
+}
+
+/// A signal so loud that its power overflows gives non-finite features on both code paths, as
+/// librosa does (numpy's maximum propagates NaN), never finite values that look like silence.
+#[test]
+fn overflowing_input_is_not_silence() {
+    let y: Vec<f64> = (0..4410)
+        .map(|i| 1e160 * (((i * 7919) % 1000) as f64 / 500.0 - 1.0))
+        .collect();
+    for ex in [
+        Extractor::new(4410).expect("extractor"),
+        Extractor::new(4410).expect("extractor").portable(),
+    ] {
+        let mut ex = ex;
+        let f = ex.compute(&y, Families::MFCC).expect("features");
+        assert!(
+            f.mean(Family::Mfcc).iter().all(|v| !v.is_finite()),
+            "avx512 {}: {:?}",
+            ex.uses_avx512(),
+            &ex.features().mean(Family::Mfcc)[..4]
+        );
     }
 }
