@@ -1,5 +1,6 @@
-//! The MFCC front end in AVX-512: the STFT, the mel bank and `power_to_db`, for CPUs that have it
-//! (checked at run time by [`Avx512::detect`]; elsewhere the portable path runs).
+//! The MFCC front end in AVX-512: the STFT, the mel bank and `power_to_db`, and the chroma bank
+//! product, for CPUs that have it (checked at run time by [`Avx512::detect`]; elsewhere the portable
+//! path runs).
 //!
 //! On the portable path (`rustfft`, which uses AVX2, plus plain loops) two thirds of the MFCC of a
 //! four-channel 0.1 s window go to its 36 STFT frames. Here the transform is this crate's own,
@@ -15,10 +16,10 @@
 //! * The powers of both frames come from `Z[k]` and `Z[2048 - k]` in one last pass, into 64-byte
 //!   aligned blocks that the mel bank reads a cache line at a time. A window's odd last frame takes
 //!   one real transform (its even and odd samples as a 1024-point complex input) instead of a pair.
-//! * The mel bank runs eight neighbouring bands side by side, to keep eight chains of multiply-adds
-//!   in flight.
+//! * The mel bank runs eight neighbouring bands side by side, and the chroma product four sets of
+//!   partial sums, to keep eight chains of multiply-adds in flight.
 //!
-//! The transform and the mel bank use fused multiply-adds, so their last bits differ from the
+//! The transform and the two banks use fused multiply-adds, so their last bits differ from the
 //! portable path's; the tests hold both to 1e-12 of the largest power. `power_to_db` is the
 //! portable one operation for operation, bit for bit.
 //!
@@ -28,7 +29,8 @@
 //! of references to whole vectors, and one loop whose indices are checked before it starts.
 
 use std::arch::x86_64::{
-    __m256d, __m512d, __m512i, _CMP_GT_OQ, _mm256_storeu_pd, _mm512_add_epi64, _mm512_add_pd,
+    __m256d, __m512d, __m512i, _CMP_GT_OQ, _mm256_add_pd, _mm256_fmadd_pd, _mm256_loadu_pd,
+    _mm256_set1_pd, _mm256_setzero_pd, _mm256_storeu_pd, _mm512_add_epi64, _mm512_add_pd,
     _mm512_and_si512, _mm512_castpd_si512, _mm512_castpd512_pd256, _mm512_castsi512_pd,
     _mm512_cmp_pd_mask, _mm512_cvtepi64_pd, _mm512_div_pd, _mm512_extractf64x4_pd, _mm512_fmadd_pd,
     _mm512_fmsub_pd, _mm512_loadu_pd, _mm512_mask_blend_pd, _mm512_max_pd, _mm512_mul_pd,
@@ -38,7 +40,7 @@ use std::arch::x86_64::{
 };
 use std::f64::consts::PI;
 
-use crate::spectral::{HOP, MelBank, N_BINS, N_FFT, N_MELS};
+use crate::spectral::{HOP, MelBank, N_BINS, N_CHROMA, N_FFT, N_MELS};
 
 /// Proof that this CPU runs AVX-512 F and DQ; only [`Avx512::detect`] makes one.
 #[derive(Debug, Clone, Copy)]
@@ -854,6 +856,63 @@ impl Avx512FrontEnd {
     }
 }
 
+/// `chroma_stft`'s bank times one frame's power, as the portable `chroma_apply`: `bank` is
+/// column-major (`[k * 12 + c]`), `out` the 12 classes.
+pub(crate) fn chroma_apply(_token: Avx512, bank: &[f64], s: &[f64], out: &mut [f64]) {
+    // SAFETY: the token proves the CPU has AVX-512 F (and so FMA).
+    unsafe { chroma_apply_avx512(bank, s, out) }
+}
+
+#[target_feature(enable = "avx512f,fma")]
+fn chroma_apply_avx512(bank: &[f64], s: &[f64], out: &mut [f64]) {
+    let (cols, _) = bank.as_chunks::<N_CHROMA>();
+    let n = cols.len().min(s.len());
+    // Classes 0..8 in a 512-bit vector, 8..12 in a 256-bit one; four sets of sums (bin k mod 4)
+    // keep eight chains of multiply-adds in flight.
+    let mut lo = [_mm512_setzero_pd(); 4];
+    let mut hi = [_mm256_setzero_pd(); 4];
+    for (four_cols, four_s) in cols[..n].chunks_exact(4).zip(s[..n].chunks_exact(4)) {
+        for j in 0..4 {
+            let (c, sk) = (&four_cols[j], four_s[j]);
+            // SAFETY: `c` is twelve readable `f64`: eight from 0 and four from 8; `loadu` has no
+            // alignment requirement.
+            let (c_lo, c_hi) = unsafe {
+                (
+                    _mm512_loadu_pd(c.as_ptr()),
+                    _mm256_loadu_pd(c.as_ptr().add(8)),
+                )
+            };
+            lo[j] = _mm512_fmadd_pd(c_lo, _mm512_set1_pd(sk), lo[j]);
+            hi[j] = _mm256_fmadd_pd(c_hi, _mm256_set1_pd(sk), hi[j]);
+        }
+    }
+    let mut lo_sum = _mm512_add_pd(_mm512_add_pd(lo[0], lo[1]), _mm512_add_pd(lo[2], lo[3]));
+    let mut hi_sum = _mm256_add_pd(_mm256_add_pd(hi[0], hi[1]), _mm256_add_pd(hi[2], hi[3]));
+    for k in n / 4 * 4..n {
+        // SAFETY: as above.
+        let (c_lo, c_hi) = unsafe {
+            (
+                _mm512_loadu_pd(cols[k].as_ptr()),
+                _mm256_loadu_pd(cols[k].as_ptr().add(8)),
+            )
+        };
+        lo_sum = _mm512_fmadd_pd(c_lo, _mm512_set1_pd(s[k]), lo_sum);
+        hi_sum = _mm256_fmadd_pd(c_hi, _mm256_set1_pd(s[k]), hi_sum);
+    }
+    let mut all = [0.0; N_CHROMA];
+    let (first, rest) = all.split_at_mut(W);
+    if let (Ok(first), Ok(rest)) = (
+        <&mut [f64; W]>::try_from(first),
+        <&mut [f64; 4]>::try_from(rest),
+    ) {
+        store_slice(first, lo_sum);
+        store4(rest, hi_sum);
+    }
+    for (o, v) in out.iter_mut().zip(all) {
+        *o = v;
+    }
+}
+
 /// Whether every sample is finite: the portable test, compiled for eight lanes.
 pub(crate) fn all_finite(_token: Avx512, x: &[f64]) -> bool {
     // SAFETY: the token proves the CPU has AVX-512 F.
@@ -1040,6 +1099,24 @@ mod tests {
                     "len {len}, mel {i}: {g} instead of {w}"
                 );
             }
+        }
+    }
+
+    /// The AVX-512 chroma bank product is the portable one, to rounding.
+    #[test]
+    fn chroma_matches_the_portable_product() {
+        let Some(token) = Avx512::detect() else {
+            return;
+        };
+        let bank = crate::spectral::chroma_bank(0.03);
+        let s: Vec<f64> = (0..N_BINS)
+            .map(|k| 1e-3 * ((k * 7919) % 997) as f64)
+            .collect();
+        let (mut want, mut got) = ([0.0; N_CHROMA], [0.0; N_CHROMA]);
+        crate::spectral::chroma_apply(&bank, &s, &mut want);
+        chroma_apply(token, &bank, &s, &mut got);
+        for (w, g) in want.iter().zip(&got) {
+            assert!((w - g).abs() <= 1e-13 * w.abs(), "{g} instead of {w}");
         }
     }
 

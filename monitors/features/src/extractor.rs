@@ -361,7 +361,7 @@ impl Extractor {
         }
     }
 
-    /// Whether this extractor runs the AVX-512 front end (the STFT, the mel bank and
+    /// Whether this extractor runs the AVX-512 kernels (the STFT, the mel and chroma banks and
     /// `power_to_db`; the rest is the portable code on every CPU).
     pub fn uses_avx512(&self) -> bool {
         #[cfg(target_arch = "x86_64")]
@@ -457,6 +457,13 @@ impl Extractor {
             for t in 0..frames {
                 let s = &self.power[t * N_BINS..(t + 1) * N_BINS];
                 let c = &mut self.out.chroma[t * N_CHROMA..(t + 1) * N_CHROMA];
+                #[cfg(target_arch = "x86_64")]
+                if let Some(fast) = &self.fast {
+                    crate::avx512::chroma_apply(fast.token(), bank, s, c);
+                } else {
+                    spectral::chroma_apply(bank, s, c);
+                }
+                #[cfg(not(target_arch = "x86_64"))]
                 spectral::chroma_apply(bank, s, c);
                 cqt::normalize_max(c);
             }

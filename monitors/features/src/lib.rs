@@ -26,10 +26,10 @@
 //! does.
 //!
 //! Two code paths compute it. On CPUs with AVX-512 (F and DQ, detected at run time) the STFT, the
-//! mel bank and `power_to_db` run on this crate's own AVX-512 kernels, an FFT written for the 2048
-//! points of librosa's frames among them, about twice as fast as the portable path; elsewhere, or
-//! with [`Extractor::portable`], the portable path runs (`realfft`/`rustfft` and plain loops). The
-//! tests hold both to the golden file and to each other.
+//! mel and chroma banks and `power_to_db` run on this crate's own AVX-512 kernels, an FFT written
+//! for the 2048 points of librosa's frames among them, which make the MFCC about twice as fast as
+//! the portable path. Elsewhere, or with [`Extractor::portable`], the portable path runs
+//! (`realfft`/`rustfft` and plain loops). The tests hold both to the golden file and to each other.
 //!
 //! Measured against the golden file (three signals, per-frame values and means, largest error,
 //! absolute or relative above 1), on either path: mel 1.9e-15, MFCC 1.8e-13, chroma 3.2e-15,
