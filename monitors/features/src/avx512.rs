@@ -261,7 +261,7 @@ pub(crate) struct Avx512FrontEnd {
     /// The power spectra of the last window, a pair of frames per block of [`PAIR_VECTORS`]:
     /// `[a(k) b(k) a(k + 1) b(k + 1) …]`, bins `0..1028`, the last three zero.
     spectrum: Vec<Lanes>,
-    /// Frames of the last window.
+    /// Frames of a window of the length this front end was made for.
     frames: usize,
     /// The mel bank in groups of eight neighbouring bands, run side by side.
     mel_groups: Vec<MelGroup>,
@@ -602,8 +602,8 @@ impl Avx512FrontEnd {
         self.token
     }
 
-    /// The power STFT of a window of the length this front end was made for, kept for
-    /// [`Avx512FrontEnd::mel`] and [`Avx512FrontEnd::power`].
+    /// The power STFT of a window of the length this front end was made for (the extractor checks
+    /// the length first), kept for [`Avx512FrontEnd::mel`] and [`Avx512FrontEnd::power`].
     pub(crate) fn stft(&mut self, x: &[f64]) {
         // SAFETY: `self` holds an `Avx512` token, made only where the CPU has these features.
         unsafe { self.stft_avx512(x) }
