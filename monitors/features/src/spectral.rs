@@ -346,7 +346,8 @@ pub(crate) fn power_to_db(s: &mut [f64]) {
     const AMIN: f64 = 1e-10;
     const TOP_DB: f64 = 80.0;
     // `- 10 log10(max(amin, ref))` is `- 0.0` for ref = 1. ln times 10/ln 10 is within an ulp or two
-    // of 10 log10 and cheaper. `ln_normal` needs finite input; an infinite power takes `f64::ln`.
+    // of 10 log10 and cheaper. `ln_normal` needs finite input; a slice with an infinite or NaN
+    // power takes numpy's result below.
     let finite = s.iter().fold(true, |ok, v| ok & (*v < f64::INFINITY));
     if finite {
         // `max(amin, v)` with numpy's result for v < amin; no NaN can reach here.
