@@ -302,17 +302,26 @@ fn lane_twiddles(n: usize, p_of_lane: impl Fn(usize) -> usize) -> LaneTwiddles {
     t
 }
 
-/// Index vectors of `_mm512_permutex2var_pd` for the 4 x 8 interleave: lane pairs (0, 8, 1, 9, …)
-/// of two vectors, then pairs of pairs.
+/// The lane permutations the transform's passes share, as index vectors of
+/// `_mm512_permutex2var_pd` (two sources) and `_mm512_permutexvar_pd` (one).
 #[derive(Clone, Copy)]
-struct Interleave {
+struct Perms {
+    /// Lane pairs of two vectors: `(0, 8, 1, 9, …)` and `(4, 12, 5, 13, …)`.
     lo2: __m512i,
     hi2: __m512i,
+    /// Pairs of pairs, for the 4 x 8 interleave.
     lo4: __m512i,
     hi4: __m512i,
+    /// Even and odd lanes of two vectors.
+    even: __m512i,
+    odd: __m512i,
+    /// Element `8 - l` of two vectors for lane `l`: a mirror read `Z[N - k]` one past a vector.
+    mirror: __m512i,
+    /// One vector reversed.
+    reverse: __m512i,
 }
 
-impl Interleave {
+impl Perms {
     #[target_feature(enable = "avx512f")]
     fn new() -> Self {
         Self {
@@ -320,12 +329,16 @@ impl Interleave {
             hi2: _mm512_setr_epi64(4, 12, 5, 13, 6, 14, 7, 15),
             lo4: _mm512_setr_epi64(0, 1, 8, 9, 2, 3, 10, 11),
             hi4: _mm512_setr_epi64(4, 5, 12, 13, 6, 7, 14, 15),
+            even: _mm512_setr_epi64(0, 2, 4, 6, 8, 10, 12, 14),
+            odd: _mm512_setr_epi64(1, 3, 5, 7, 9, 11, 13, 15),
+            mirror: _mm512_setr_epi64(8, 7, 6, 5, 4, 3, 2, 1),
+            reverse: _mm512_setr_epi64(7, 6, 5, 4, 3, 2, 1, 0),
         }
     }
 
     /// `[a0 b0 c0 d0 a1 b1 c1 d1], [a2 …], [a4 …], [a6 …]`.
     #[target_feature(enable = "avx512f")]
-    fn apply(self, a: __m512d, b: __m512d, c: __m512d, d: __m512d) -> [__m512d; 4] {
+    fn interleave4(self, a: __m512d, b: __m512d, c: __m512d, d: __m512d) -> [__m512d; 4] {
         let ab_lo = _mm512_permutex2var_pd(a, self.lo2, b);
         let ab_hi = _mm512_permutex2var_pd(a, self.hi2, b);
         let cd_lo = _mm512_permutex2var_pd(c, self.lo2, d);
@@ -342,14 +355,14 @@ impl Interleave {
 /// The first Stockham stage (`n = 1024, s = 1`) from its four inputs, out as `y[4p + k]`.
 #[target_feature(enable = "avx512f")]
 #[inline]
-fn first_stage_vector(x: [Cv; 4], tw: &LaneTwiddles, il: Interleave, out: &mut [CLanes]) {
+fn first_stage_vector(x: [Cv; 4], tw: &LaneTwiddles, perms: Perms, out: &mut [CLanes]) {
     let w = tw.map(|[re, im]| Cv {
         re: load(&re),
         im: load(&im),
     });
     let y = butterfly4(x[0], x[1], x[2], x[3], &w);
-    let re = il.apply(y[0].re, y[1].re, y[2].re, y[3].re);
-    let im = il.apply(y[0].im, y[1].im, y[2].im, y[3].im);
+    let re = perms.interleave4(y[0].re, y[1].re, y[2].re, y[3].re);
+    let im = perms.interleave4(y[0].im, y[1].im, y[2].im, y[3].im);
     for (j, o) in out.iter_mut().enumerate() {
         put(
             o,
@@ -359,6 +372,21 @@ fn first_stage_vector(x: [Cv; 4], tw: &LaneTwiddles, il: Interleave, out: &mut [
             },
         );
     }
+}
+
+/// The stages after the first of one 1024-point half: the second, then the three later ones,
+/// between `half` and `scratch`, ending in `half`.
+#[target_feature(enable = "avx512f")]
+fn later_stages(
+    tw2: &[LaneTwiddles],
+    tw_late: &[Vec<[(f64, f64); 3]>; 3],
+    half: &mut [CLanes],
+    scratch: &mut [CLanes],
+) {
+    second_stage(tw2, half, scratch);
+    late_stage(&tw_late[0], scratch, half);
+    late_stage(&tw_late[1], half, scratch);
+    late_stage(&tw_late[2], scratch, half);
 }
 
 /// `n = 256, s = 4`: a vector holds `q = 0..4` of two consecutive `p`; each output vector takes
@@ -618,8 +646,7 @@ impl Avx512FrontEnd {
 
     #[target_feature(enable = "avx512f")]
     fn power_avx512(&self, power: &mut [f64]) {
-        let even = _mm512_setr_epi64(0, 2, 4, 6, 8, 10, 12, 14);
-        let odd = _mm512_setr_epi64(1, 3, 5, 7, 9, 11, 13, 15);
+        let perms = Perms::new();
         let mut spare = [0.0; N_BINS];
         for (block, two) in self
             .spectrum
@@ -634,8 +661,8 @@ impl Avx512FrontEnd {
             // Two vectors of [a b] pairs are eight bins of each frame.
             for ((v, a), b) in block.chunks_exact(2).zip(a8).zip(b8) {
                 let (v0, v1) = (load(&v[0]), load(&v[1]));
-                store_slice(a, _mm512_permutex2var_pd(v0, even, v1));
-                store_slice(b, _mm512_permutex2var_pd(v0, odd, v1));
+                store_slice(a, _mm512_permutex2var_pd(v0, perms.even, v1));
+                store_slice(b, _mm512_permutex2var_pd(v0, perms.odd, v1));
             }
             // Bin 1024, the first pair of the last vector.
             let last = &block[PAIR_VECTORS - 1].0;
@@ -670,10 +697,7 @@ impl Avx512FrontEnd {
     fn transform_pair(&mut self, t: usize) {
         self.first_stages(t);
         for half in [&mut self.even, &mut self.odd] {
-            second_stage(&self.tw2, half, &mut self.scratch);
-            late_stage(&self.tw_late[0], &self.scratch, half);
-            late_stage(&self.tw_late[1], half, &mut self.scratch);
-            late_stage(&self.tw_late[2], &self.scratch, half);
+            later_stages(&self.tw2, &self.tw_late, half, &mut self.scratch);
         }
     }
 
@@ -687,7 +711,7 @@ impl Avx512FrontEnd {
         let fb = &self.padded[(t + 1) * hop..][..N_FFT / W];
         let window = &self.window[..N_FFT / W];
         let tw_half = &self.tw_half[..NV];
-        let il = Interleave::new();
+        let perms = Perms::new();
         let rows = self.even[..NV]
             .chunks_exact_mut(4)
             .zip(self.odd[..NV].chunks_exact_mut(4));
@@ -715,8 +739,8 @@ impl Avx512FrontEnd {
                 u[k] = cadd(zl, zh);
                 d[k] = cmul(csub(zl, zh), get(&tw_half[lo]));
             }
-            first_stage_vector(u, tw, il, even);
-            first_stage_vector(d, tw, il, odd);
+            first_stage_vector(u, tw, perms, even);
+            first_stage_vector(d, tw, perms, odd);
         }
     }
 
@@ -732,10 +756,8 @@ impl Avx512FrontEnd {
         let v = &self.odd[..NV];
         // Lane l of U's mirror of vector j is element 1024 - 8j - l: lane 0 of vector NV - j, then
         // lanes 7..1 of vector NV - 1 - j. V's is element 1023 - 8j - l: vector NV - 1 - j reversed.
-        let rev_u = _mm512_setr_epi64(8, 7, 6, 5, 4, 3, 2, 1);
-        let rev_v = _mm512_setr_epi64(7, 6, 5, 4, 3, 2, 1, 0);
         let quarter = _mm512_set1_pd(0.25);
-        let il = Interleave::new();
+        let perms = Perms::new();
         let powers = |z: Cv, wr: __m512d, wi: __m512d| {
             let sq = |x: __m512d| _mm512_mul_pd(x, x);
             let a = _mm512_mul_pd(
@@ -753,16 +775,16 @@ impl Avx512FrontEnd {
             let (lo, hi) = (get(&u[NV - 1 - j]), get(&u[NV - j]));
             let (ea, eb) = powers(
                 get(&u[j]),
-                _mm512_permutex2var_pd(lo.re, rev_u, hi.re),
-                _mm512_permutex2var_pd(lo.im, rev_u, hi.im),
+                _mm512_permutex2var_pd(lo.re, perms.mirror, hi.re),
+                _mm512_permutex2var_pd(lo.im, perms.mirror, hi.im),
             );
             let m = get(&v[NV - 1 - j]);
             let (oa, ob) = powers(
                 get(&v[j]),
-                _mm512_permutexvar_pd(rev_v, m.re),
-                _mm512_permutexvar_pd(rev_v, m.im),
+                _mm512_permutexvar_pd(perms.reverse, m.re),
+                _mm512_permutexvar_pd(perms.reverse, m.im),
             );
-            for (o, x) in four.iter_mut().zip(il.apply(ea, eb, oa, ob)) {
+            for (o, x) in four.iter_mut().zip(perms.interleave4(ea, eb, oa, ob)) {
                 store(o, x);
             }
         }
@@ -779,9 +801,7 @@ impl Avx512FrontEnd {
         const Q: usize = NV / 4;
         let frame = &self.padded[t * (HOP / W)..][..N_FFT / W];
         let window = &self.window[..N_FFT / W];
-        let even = _mm512_setr_epi64(0, 2, 4, 6, 8, 10, 12, 14);
-        let odd = _mm512_setr_epi64(1, 3, 5, 7, 9, 11, 13, 15);
-        let il = Interleave::new();
+        let perms = Perms::new();
         // Complex element e is samples 2e (real) and 2e + 1 (imaginary): vector i from the real
         // vectors 2i and 2i + 1.
         let z = |i: usize| {
@@ -789,20 +809,16 @@ impl Avx512FrontEnd {
             let (w0, w1) = (load(&window[2 * i]), load(&window[2 * i + 1]));
             let (x0, x1) = (_mm512_mul_pd(x0, w0), _mm512_mul_pd(x1, w1));
             Cv {
-                re: _mm512_permutex2var_pd(x0, even, x1),
-                im: _mm512_permutex2var_pd(x0, odd, x1),
+                re: _mm512_permutex2var_pd(x0, perms.even, x1),
+                im: _mm512_permutex2var_pd(x0, perms.odd, x1),
             }
         };
         let rows = self.even[..NV].chunks_exact_mut(4);
         for (v, (tw, out)) in self.tw1[..Q].iter().zip(rows).enumerate() {
             let x = [z(v), z(v + Q), z(v + 2 * Q), z(v + 3 * Q)];
-            first_stage_vector(x, tw, il, out);
+            first_stage_vector(x, tw, perms, out);
         }
-        let half = &mut self.even;
-        second_stage(&self.tw2, half, &mut self.scratch);
-        late_stage(&self.tw_late[0], &self.scratch, half);
-        late_stage(&self.tw_late[1], half, &mut self.scratch);
-        late_stage(&self.tw_late[2], &self.scratch, half);
+        later_stages(&self.tw2, &self.tw_late, &mut self.even, &mut self.scratch);
     }
 
     /// Power of the lone frame from `Z = self.even`, the transform of its even and odd samples, into
@@ -815,9 +831,7 @@ impl Avx512FrontEnd {
         let z_all = &self.even[..=NV];
         // Lane l of the mirror of vector j is element 1024 - 8j - l: lane 0 of vector NV - j, then
         // lanes 7..1 of vector NV - 1 - j.
-        let rev = _mm512_setr_epi64(8, 7, 6, 5, 4, 3, 2, 1);
-        let lo2 = _mm512_setr_epi64(0, 8, 1, 9, 2, 10, 3, 11);
-        let hi2 = _mm512_setr_epi64(4, 12, 5, 13, 6, 14, 7, 15);
+        let perms = Perms::new();
         let half = _mm512_set1_pd(0.5);
         let zero = _mm512_setzero_pd();
         let out = &mut out[..PAIR_VECTORS];
@@ -830,8 +844,8 @@ impl Avx512FrontEnd {
             } else {
                 (z, z)
             };
-            let mr = _mm512_permutex2var_pd(lo.re, rev, hi.re);
-            let mi = _mm512_permutex2var_pd(lo.im, rev, hi.im);
+            let mr = _mm512_permutex2var_pd(lo.re, perms.mirror, hi.re);
+            let mi = _mm512_permutex2var_pd(lo.im, perms.mirror, hi.im);
             let e = Cv {
                 re: _mm512_mul_pd(half, _mm512_add_pd(z.re, mr)),
                 im: _mm512_mul_pd(half, _mm512_sub_pd(z.im, mi)),
@@ -842,10 +856,13 @@ impl Avx512FrontEnd {
             };
             let x = cadd(e, cmul(o, get(&tw[j])));
             let p = _mm512_fmadd_pd(x.re, x.re, _mm512_mul_pd(x.im, x.im));
-            let first = _mm512_permutex2var_pd(p, lo2, zero);
+            let first = _mm512_permutex2var_pd(p, perms.lo2, zero);
             if j < NV {
                 store(&mut out[2 * j], first);
-                store(&mut out[2 * j + 1], _mm512_permutex2var_pd(p, hi2, zero));
+                store(
+                    &mut out[2 * j + 1],
+                    _mm512_permutex2var_pd(p, perms.hi2, zero),
+                );
             } else {
                 // Bin 1024 alone; the three bins past it stay zero.
                 let mut pair = Lanes::default();
