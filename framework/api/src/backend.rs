@@ -5,8 +5,11 @@
 //! simulator knows cannot leak into a run.
 
 use crate::motion::{ArmCommand, Wrench};
+use crate::safety::SafetyLimits;
+use crate::sensor::{StreamBlock, StreamId};
 use nalgebra::{Isometry3, Vector6};
 use serde::{Deserialize, Serialize};
+use std::path::Path;
 
 /// Number of joints of one arm (the Panda has seven).
 pub const ARM_JOINTS: usize = 7;
@@ -138,6 +141,16 @@ pub struct Observation {
     pub arms: Vec<ArmState>,
     /// New audio since the last cycle.
     pub audio: AudioBlock,
+    /// The frames of the tree's sensor streams this cycle, indexed by [`StreamId`]. The executor fills
+    /// them after [`Backend::observe`]; a backend leaves them as they are.
+    pub streams: Vec<StreamBlock>,
+}
+
+impl Observation {
+    /// This cycle's block of a subscribed sensor stream.
+    pub fn stream(&self, id: StreamId) -> Option<&StreamBlock> {
+        self.streams.get(id.0 as usize)
+    }
 }
 
 /// The true contact state of the knife, known only to a simulator.
@@ -254,4 +267,56 @@ impl<B: Backend + ?Sized> Backend for Box<B> {
     fn ground_truth(&self) -> Option<GroundTruth> {
         (**self).ground_truth()
     }
+}
+
+/// What a setup file says about its robot, read without connecting to it or starting a simulation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BackendDescription {
+    /// The backend's description: arms, microphones, rates, control period.
+    pub info: BackendInfo,
+    /// The limits of the safety envelope the setup file states.
+    pub safety: SafetyLimits,
+}
+
+/// What a run asks of a backend when it opens one.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct OpenOptions {
+    /// The random seed of backends that draw (a simulator's instances, noise and faults).
+    pub seed: u64,
+    /// The object on the board, for backends that simulate one; others ignore it.
+    pub food: Option<String>,
+}
+
+/// Why a setup file could not be used. The message names the file, and the line and column where it
+/// can (`robots/sim.ron:12:5: …`); a command exits 2 on it, before anything moves.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{message}")]
+pub struct SetupError {
+    /// What is wrong, located.
+    pub message: String,
+}
+
+impl SetupError {
+    /// An error with a located message.
+    pub fn new(message: impl Into<String>) -> Self {
+        SetupError {
+            message: message.into(),
+        }
+    }
+}
+
+/// A kind of backend, as a setup file names it by its top-level struct (`SimSetup(…)`).
+///
+/// A backend crate registers one through [`crate::Registrar::register_backend`]; the command line
+/// picks the kind a setup file names and has no code of its own for any backend.
+pub trait BackendKind: Send + Sync {
+    /// One line for people (`the simulator: two Pandas, cutting physics, contact microphones`).
+    fn summary(&self) -> &str;
+
+    /// Reads and checks the setup file and describes the robot, without connecting to anything or
+    /// starting a simulation: `sous validate` checks trees against this.
+    fn describe(&self, setup: &Path) -> Result<BackendDescription, SetupError>;
+
+    /// Opens the robot of the setup file, ready to observe and step.
+    fn open(&self, setup: &Path, options: &OpenOptions) -> Result<Box<dyn Backend>, SetupError>;
 }

@@ -136,6 +136,7 @@ pub struct Blackboard {
     names: Vec<String>,
     types: Vec<ValueType>,
     values: Vec<Option<Value>>,
+    versions: Vec<u64>,
     index: HashMap<String, KeyId>,
     changed: Vec<KeyId>,
     event_names: Vec<String>,
@@ -168,6 +169,7 @@ impl Blackboard {
         self.names.push(name.to_string());
         self.types.push(ty);
         self.values.push(None);
+        self.versions.push(0);
         self.index.insert(name.to_string(), id);
         Ok(id)
     }
@@ -198,6 +200,12 @@ impl Blackboard {
     /// The current value of a key (`None` until something writes it).
     pub fn get(&self, key: KeyId) -> Option<&Value> {
         self.values.get(key.0 as usize).and_then(Option::as_ref)
+    }
+
+    /// How many times the value of a key has changed (0 while nothing has written it): a reader that
+    /// remembers it can tell whether the value changed since it last looked.
+    pub fn version(&self, key: KeyId) -> u64 {
+        self.versions.get(key.0 as usize).copied().unwrap_or(0)
     }
 
     /// The current value of a number key.
@@ -232,6 +240,7 @@ impl Blackboard {
         }
         if self.values[i].as_ref() != Some(&value) {
             self.values[i] = Some(value);
+            self.versions[i] += 1;
             self.changed.push(key);
         }
         Ok(())

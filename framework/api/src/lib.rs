@@ -19,10 +19,12 @@ pub mod motion;
 pub mod node;
 pub mod safety;
 pub mod schema;
+pub mod sensor;
 
 pub use backend::{
-    ARM_JOINTS, ArmInfo, ArmState, AudioBlock, Backend, BackendError, BackendInfo, Capabilities,
-    ClockKind, ContactState, GroundTruth, MicInfo, Observation,
+    ARM_JOINTS, ArmInfo, ArmState, AudioBlock, Backend, BackendDescription, BackendError,
+    BackendInfo, BackendKind, Capabilities, ClockKind, ContactState, GroundTruth, MicInfo,
+    Observation, OpenOptions, SetupError,
 };
 pub use blackboard::{
     Blackboard, BlackboardError, ClassProbabilities, Event, EventKind, KeyId, Value, ValueType,
@@ -30,11 +32,12 @@ pub use blackboard::{
 pub use motion::{ArmCommand, GripperCommand, Wrench};
 pub use nalgebra;
 pub use node::{
-    ArmCommands, ArmWrite, BuildContext, BuildError, Condition, Monitor, MonitorContext, NodeError,
-    Skill, Status, TickContext,
+    ArmCommands, ArmWrite, BuildContext, BuildError, Condition, KeyAccess, KeyUse, Monitor,
+    MonitorContext, NodeError, Skill, Status, TickContext,
 };
 pub use safety::SafetyLimits;
 pub use schema::{
-    ConditionFactory, Factory, Literal, MonitorFactory, NodeKind, NodeSpec, Package, ParamSpec,
-    ParamType, RegisterError, Registrar, SkillFactory, format_float,
+    ConditionFactory, Factory, Literal, MonitorFactory, NodeKind, NodeParams, NodeSpec, Package,
+    ParamSpec, ParamType, RegisterError, Registrar, SensorFactory, SkillFactory, format_float,
 };
+pub use sensor::{Sensor, StreamBlock, StreamId, StreamInfo};

@@ -10,8 +10,10 @@
 //! - a leaf that returns Success or Failure is idle again and will be started anew if ticked later.
 
 use crate::backend::{BackendInfo, Observation};
-use crate::blackboard::Blackboard;
+use crate::blackboard::{Blackboard, EventKind, KeyId, ValueType};
 use crate::motion::ArmCommand;
+use crate::sensor::{StreamId, StreamInfo};
+use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 /// The result of ticking a node.
@@ -256,18 +258,153 @@ impl BuildError {
     }
 }
 
-/// What a node factory may use while building a node.
-#[derive(Debug)]
-pub struct BuildContext<'a> {
-    /// The backend the tree will run on.
-    pub backend: &'a BackendInfo,
-    /// The run's blackboard: declare the keys the node reads and writes, intern event kinds.
-    pub blackboard: &'a mut Blackboard,
-    /// Folder that relative paths in parameters are resolved against (the project root).
-    pub base_dir: &'a Path,
+/// How a node uses a blackboard key.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum KeyAccess {
+    /// The node only reads the key: someone else must write it, or the tree must set it.
+    Read,
+    /// The node writes the key (and may read it back).
+    Write,
 }
 
-impl BuildContext<'_> {
+/// One blackboard key a node declared while it was built.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct KeyUse {
+    /// The key.
+    pub name: String,
+    /// Its type.
+    pub ty: ValueType,
+    /// Whether the node reads or writes it.
+    pub access: KeyAccess,
+    /// The parameter that named the key, so that a problem is located at it.
+    pub param: Option<String>,
+}
+
+/// What a node factory may use while building a node.
+///
+/// A node declares here every blackboard key it reads or writes and every sensor stream it
+/// subscribes to, so that a tree whose condition reads a key that nothing writes is refused before
+/// anything moves, and so that a plugin node's keys can be carried across the plugin boundary.
+#[derive(Debug)]
+pub struct BuildContext<'a> {
+    backend: &'a BackendInfo,
+    blackboard: &'a mut Blackboard,
+    base_dir: &'a Path,
+    streams: &'a [StreamInfo],
+    keys: Vec<KeyUse>,
+}
+
+impl<'a> BuildContext<'a> {
+    /// A context for building nodes against `backend`, declaring keys on `blackboard`, resolving
+    /// relative paths against `base_dir` and subscribing to `streams`.
+    pub fn new(
+        backend: &'a BackendInfo,
+        blackboard: &'a mut Blackboard,
+        base_dir: &'a Path,
+        streams: &'a [StreamInfo],
+    ) -> Self {
+        BuildContext {
+            backend,
+            blackboard,
+            base_dir,
+            streams,
+            keys: Vec::new(),
+        }
+    }
+
+    /// The backend the tree will run on: its arms with their bases, microphones, rates and control
+    /// period.
+    pub fn backend(&self) -> &BackendInfo {
+        self.backend
+    }
+
+    /// The folder relative paths in parameters resolve against.
+    pub fn base_dir(&self) -> &Path {
+        self.base_dir
+    }
+
+    /// The sensor streams of the tree, in [`StreamId`] order.
+    pub fn streams(&self) -> &[StreamInfo] {
+        self.streams
+    }
+
+    /// The keys declared so far through [`reads`](Self::reads) and [`writes`](Self::writes).
+    pub fn key_uses(&self) -> &[KeyUse] {
+        &self.keys
+    }
+
+    /// Takes the keys declared so far, leaving none.
+    pub fn take_key_uses(&mut self) -> Vec<KeyUse> {
+        std::mem::take(&mut self.keys)
+    }
+
+    fn declare(
+        &mut self,
+        param: Option<&str>,
+        name: &str,
+        ty: ValueType,
+        access: KeyAccess,
+    ) -> Result<KeyId, BuildError> {
+        let id = self.blackboard.declare(name, ty).map_err(|e| BuildError {
+            message: e.to_string(),
+            param: param.map(str::to_string),
+        })?;
+        self.keys.push(KeyUse {
+            name: name.to_string(),
+            ty,
+            access,
+            param: param.map(str::to_string),
+        });
+        Ok(id)
+    }
+
+    /// Declares that the node reads key `name` of type `ty`, named by parameter `param`. Something
+    /// else in the tree must write it.
+    pub fn reads(&mut self, param: &str, name: &str, ty: ValueType) -> Result<KeyId, BuildError> {
+        self.declare(Some(param), name, ty, KeyAccess::Read)
+    }
+
+    /// Declares that the node writes key `name` of type `ty`, named by parameter `param`.
+    pub fn writes(&mut self, param: &str, name: &str, ty: ValueType) -> Result<KeyId, BuildError> {
+        self.declare(Some(param), name, ty, KeyAccess::Write)
+    }
+
+    /// Declares a key use that no parameter names (a fixed key of the node).
+    pub fn uses(
+        &mut self,
+        name: &str,
+        ty: ValueType,
+        access: KeyAccess,
+    ) -> Result<KeyId, BuildError> {
+        self.declare(None, name, ty, access)
+    }
+
+    /// Interns an event kind the node posts or waits for.
+    pub fn event(&mut self, name: &str) -> EventKind {
+        self.blackboard.event_kind(name)
+    }
+
+    /// Subscribes to the sensor stream called `name`, named by parameter `param`; an error names the
+    /// streams the tree has.
+    pub fn stream(&self, param: &str, name: &str) -> Result<StreamId, BuildError> {
+        match self.streams.iter().position(|s| s.name == name) {
+            Some(i) => Ok(StreamId(i as u32)),
+            None => {
+                let names: Vec<&str> = self.streams.iter().map(|s| s.name.as_str()).collect();
+                let have = if names.is_empty() {
+                    "the tree has no sensor streams (add one under `sensors:`)".to_string()
+                } else {
+                    format!("its streams are: {}", names.join(", "))
+                };
+                Err(BuildError::param(
+                    param,
+                    format!("no sensor stream named `{name}`; {have}"),
+                ))
+            }
+        }
+    }
+
     /// The index of the arm called `name`, or an error about parameter `param` naming the arms there
     /// are.
     pub fn arm(&self, param: &str, name: &str) -> Result<usize, BuildError> {
@@ -283,7 +420,8 @@ impl BuildContext<'_> {
         })
     }
 
-    /// Resolves a path parameter against the project root.
+    /// Resolves a path parameter against [`base_dir`](Self::base_dir); an absolute path stays as it
+    /// is.
     pub fn path(&self, relative: &str) -> std::path::PathBuf {
         self.base_dir.join(relative)
     }

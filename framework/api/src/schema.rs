@@ -5,7 +5,9 @@
 //! location, then hands the node its complete, validated parameters as RON text, which the node
 //! deserializes into its own configuration struct. The same RON text crosses the plugin ABI.
 
+use crate::backend::BackendKind;
 use crate::node::{BuildContext, BuildError, Condition, Monitor, Skill};
+use crate::sensor::Sensor;
 use serde::{Deserialize, Serialize};
 
 /// The type of one parameter.
@@ -146,6 +148,10 @@ pub struct ParamSpec {
     pub optional: bool,
     /// One sentence for people, with the unit.
     pub doc: String,
+    /// A value that a required parameter can take, for documentation and for the test that builds
+    /// every registered node from its schema alone.
+    #[serde(default)]
+    pub example: Option<Literal>,
 }
 
 impl ParamSpec {
@@ -157,6 +163,7 @@ impl ParamSpec {
             default: None,
             optional: false,
             doc: doc.into(),
+            example: None,
         }
     }
 
@@ -168,6 +175,7 @@ impl ParamSpec {
             default: None,
             optional: true,
             doc: doc.into(),
+            example: None,
         }
     }
 
@@ -179,7 +187,41 @@ impl ParamSpec {
             default: Some(default),
             optional: true,
             doc: doc.into(),
+            example: None,
         }
+    }
+}
+
+impl ParamSpec {
+    /// The same parameter with an example value.
+    pub fn with_example(mut self, example: Literal) -> Self {
+        self.example = Some(example);
+        self
+    }
+}
+
+/// A node's parameters, declared once: a struct whose derive (`#[derive(NodeParams)]` from
+/// `sous-derive`) produces the schema that `sous nodes` shows and the framework validates against,
+/// while serde parses the validated RON text into the same struct. Defaults live only in the schema:
+/// the framework fills them in before the node is built.
+pub trait NodeParams: for<'de> Deserialize<'de> {
+    /// The parameter schema, in declaration order.
+    fn schema() -> Vec<ParamSpec>;
+
+    /// Parses a node's validated parameters (RON text, every default filled in).
+    fn parse(config: &str) -> Result<Self, BuildError> {
+        ron::from_str(config).map_err(|e| {
+            // ron names the field at fault in its message; point at it when it is one of ours.
+            let message = e.to_string();
+            let param = Self::schema()
+                .into_iter()
+                .map(|p| p.name)
+                .find(|n| message.contains(&format!("`{n}`")));
+            BuildError {
+                message: format!("bad parameters: {message}"),
+                param,
+            }
+        })
     }
 }
 
@@ -193,6 +235,8 @@ pub enum NodeKind {
     Condition,
     /// A sensor-stream watcher ([`Monitor`]).
     Monitor,
+    /// A sensor stream of its own ([`Sensor`]).
+    Sensor,
 }
 
 impl NodeKind {
@@ -202,6 +246,7 @@ impl NodeKind {
             NodeKind::Skill => "skill",
             NodeKind::Condition => "condition",
             NodeKind::Monitor => "monitor",
+            NodeKind::Sensor => "sensor",
         }
     }
 }
@@ -231,6 +276,10 @@ pub type ConditionFactory = Box<
 pub type MonitorFactory =
     Box<dyn Fn(&str, &mut BuildContext<'_>) -> Result<Box<dyn Monitor>, BuildError> + Send + Sync>;
 
+/// Builds a sensor from its validated parameters (RON text).
+pub type SensorFactory =
+    Box<dyn Fn(&str, &mut BuildContext<'_>) -> Result<Box<dyn Sensor>, BuildError> + Send + Sync>;
+
 /// How a node kind is built.
 pub enum Factory {
     /// A skill factory.
@@ -239,6 +288,8 @@ pub enum Factory {
     Condition(ConditionFactory),
     /// A monitor factory.
     Monitor(MonitorFactory),
+    /// A sensor factory.
+    Sensor(SensorFactory),
 }
 
 impl std::fmt::Debug for Factory {
@@ -247,6 +298,7 @@ impl std::fmt::Debug for Factory {
             Factory::Skill(_) => "skill",
             Factory::Condition(_) => "condition",
             Factory::Monitor(_) => "monitor",
+            Factory::Sensor(_) => "sensor",
         };
         write!(f, "Factory::{kind}")
     }
@@ -259,6 +311,7 @@ impl Factory {
             Factory::Skill(_) => NodeKind::Skill,
             Factory::Condition(_) => NodeKind::Condition,
             Factory::Monitor(_) => NodeKind::Monitor,
+            Factory::Sensor(_) => NodeKind::Sensor,
         }
     }
 }
@@ -280,6 +333,9 @@ pub enum RegisterError {
     /// The name does not have the form `family.node` of lower-case words.
     #[error("node kind name `{0}` must look like `family.node` (lower case, digits, underscores)")]
     BadName(String),
+    /// The registrar cannot take this kind of entry.
+    #[error("{0}")]
+    Unsupported(String),
     /// The factory builds another kind of node than the spec says.
     #[error("node kind `{name}` is declared as a {declared} but its factory builds a {built}")]
     KindMismatch {
@@ -292,11 +348,24 @@ pub enum RegisterError {
     },
 }
 
-/// Where node kinds are registered: the framework's registry implements it, so built-in node crates and
-/// dynamically loaded plugins register the same way.
+/// Where node kinds and backends are registered: the framework's registry implements it, and so does
+/// the plugin SDK's side of the plugin boundary, so a package is written once and is either linked in
+/// or built as a plugin.
 pub trait Registrar {
     /// Registers one node kind.
     fn register(&mut self, spec: NodeSpec, factory: Factory) -> Result<(), RegisterError>;
+
+    /// Registers a backend for setup files whose top-level struct is `setup_kind` (`SimSetup`).
+    fn register_backend(
+        &mut self,
+        setup_kind: &str,
+        backend: Box<dyn BackendKind>,
+    ) -> Result<(), RegisterError> {
+        let _ = backend;
+        Err(RegisterError::Unsupported(format!(
+            "backend `{setup_kind}`: backends are linked into sous, not loaded as plugins"
+        )))
+    }
 }
 
 /// A node package: a named set of node kinds (`sous.motion`), as trees `require` them.
@@ -307,4 +376,100 @@ pub trait Package {
     fn version(&self) -> &str;
     /// Registers every node kind of the package.
     fn register(&self, registrar: &mut dyn Registrar) -> Result<(), RegisterError>;
+}
+
+/// Typed registration: a node kind declared by its parameter struct and a build function, so that
+/// its schema, its defaults and its parsing come from one declaration.
+///
+/// ```ignore
+/// fn register(&self, r: &mut dyn Registrar) -> Result<(), RegisterError> {
+///     r.skill("motion.hold", "Hold the tool still.", |p: HoldParams, ctx| Hold::new(p, ctx))?;
+///     r.monitor("force.threshold", "Posts an event above a force.", Threshold::new)
+/// }
+/// ```
+impl dyn Registrar + '_ {
+    /// Registers a skill built from parameters `P`.
+    pub fn skill<P, S>(
+        &mut self,
+        name: &str,
+        summary: &str,
+        build: fn(P, &mut BuildContext<'_>) -> Result<S, BuildError>,
+    ) -> Result<(), RegisterError>
+    where
+        P: NodeParams + 'static,
+        S: Skill + 'static,
+    {
+        let factory: SkillFactory =
+            Box::new(move |config, ctx| Ok(Box::new(build(P::parse(config)?, ctx)?)));
+        self.register(
+            spec::<P>(name, NodeKind::Skill, summary),
+            Factory::Skill(factory),
+        )
+    }
+
+    /// Registers a condition built from parameters `P`.
+    pub fn condition<P, C>(
+        &mut self,
+        name: &str,
+        summary: &str,
+        build: fn(P, &mut BuildContext<'_>) -> Result<C, BuildError>,
+    ) -> Result<(), RegisterError>
+    where
+        P: NodeParams + 'static,
+        C: Condition + 'static,
+    {
+        let factory: ConditionFactory =
+            Box::new(move |config, ctx| Ok(Box::new(build(P::parse(config)?, ctx)?)));
+        self.register(
+            spec::<P>(name, NodeKind::Condition, summary),
+            Factory::Condition(factory),
+        )
+    }
+
+    /// Registers a monitor built from parameters `P`.
+    pub fn monitor<P, M>(
+        &mut self,
+        name: &str,
+        summary: &str,
+        build: fn(P, &mut BuildContext<'_>) -> Result<M, BuildError>,
+    ) -> Result<(), RegisterError>
+    where
+        P: NodeParams + 'static,
+        M: Monitor + 'static,
+    {
+        let factory: MonitorFactory =
+            Box::new(move |config, ctx| Ok(Box::new(build(P::parse(config)?, ctx)?)));
+        self.register(
+            spec::<P>(name, NodeKind::Monitor, summary),
+            Factory::Monitor(factory),
+        )
+    }
+
+    /// Registers a sensor built from parameters `P`.
+    pub fn sensor<P, S>(
+        &mut self,
+        name: &str,
+        summary: &str,
+        build: fn(P, &mut BuildContext<'_>) -> Result<S, BuildError>,
+    ) -> Result<(), RegisterError>
+    where
+        P: NodeParams + 'static,
+        S: Sensor + 'static,
+    {
+        let factory: SensorFactory =
+            Box::new(move |config, ctx| Ok(Box::new(build(P::parse(config)?, ctx)?)));
+        self.register(
+            spec::<P>(name, NodeKind::Sensor, summary),
+            Factory::Sensor(factory),
+        )
+    }
+}
+
+fn spec<P: NodeParams>(name: &str, kind: NodeKind, summary: &str) -> NodeSpec {
+    NodeSpec {
+        name: name.to_string(),
+        kind,
+        summary: summary.to_string(),
+        params: P::schema(),
+    }
 }
