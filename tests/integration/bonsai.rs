@@ -1,15 +1,21 @@
 //! sous's engine against bonsai-bt: on trees where nothing is pre-empted (memory composites,
 //! decorators, retries and repeats), both must call the same leaves in the same order and return the
-//! same statuses tick after tick. Trees are generated from a fixed seed.
+//! same statuses tick after tick. Trees are generated from a fixed seed (`rand_chacha::ChaCha8Rng`).
+//!
+//! The reference compile of a loaded tree to a `bonsai_bt::Behavior` lives here, in [`compile`]: it
+//! is the only user of bonsai-bt, which is why bonsai-bt is a dev-dependency of this test crate and
+//! not a dependency of sous-framework.
 
 use crate::support::{Log, scratch, write};
 use bonsai_bt::{BT, Event, Status as BStatus, UpdateArgs};
+use compile::{BonsaiLeaf, to_behavior};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 use serde::Deserialize;
 use sous_api::{
     BuildContext, BuildError, Factory, Literal, NodeError, NodeKind, NodeSpec, Package, ParamSpec,
     ParamType, RegisterError, Registrar, Skill, Status, TickContext,
 };
-use sous_framework::bonsai::{BonsaiLeaf, to_behavior};
 use sous_framework::build::build_tree;
 use sous_framework::engine::Cycle;
 use sous_framework::tree::load::LeafPlanKind;
@@ -89,44 +95,111 @@ impl Package for DiffPackage {
     }
 }
 
-/// A small deterministic generator (SplitMix64).
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
+/// The same tree as a `bonsai_bt::Behavior`, the reference semantics of the engine.
+///
+/// Every construct has a bonsai-bt form: `Retry(n)` becomes a `Select` of `n` copies of its child and
+/// `Repeat(n)` a `Sequence` of `n` copies (bonsai-bt has neither), `ForceFailure` is
+/// `Invert(AlwaysSucceed(…))`, `Until(body, cond)` is `Race([body, cond-as-a-wait])`. Leaves become
+/// `Action(BonsaiLeaf)` carrying the leaf's id, since bonsai-bt gives actions no identity of its own.
+/// What bonsai-bt cannot express is halting: its ticks of this behavior never tell a pre-empted leaf.
+mod compile {
+    use bonsai_bt::Behavior;
+    use sous_framework::tree::format::{ControlOp, DecoratorOp, ParallelPolicy};
+    use sous_framework::tree::load::{PlanKind, PlanNode};
+
+    /// A leaf as a bonsai-bt action.
+    #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+    pub enum BonsaiLeaf {
+        /// Tick leaf `id` once.
+        Tick(u32),
+        /// Return Running until leaf `id` (a condition) succeeds, then Success.
+        WaitFor(u32),
+        /// Fail at once (the `Fail` node).
+        Fail,
     }
-    fn below(&mut self, n: u64) -> u64 {
-        self.next() % n
+
+    /// Largest number of copies an unrolled `Retry` or `Repeat` may make.
+    pub const MAX_UNROLL: u32 = 1000;
+
+    /// Compiles an inlined tree to a bonsai-bt behavior; `None` when a `Repeat` has no count or a
+    /// count above [`MAX_UNROLL`] (bonsai-bt would need a loop that never ends or an enormous tree).
+    pub fn to_behavior(n: &PlanNode) -> Option<Behavior<BonsaiLeaf>> {
+        Some(match &n.kind {
+            PlanKind::Control(op, cs) => {
+                let kids: Option<Vec<_>> = cs.iter().map(to_behavior).collect();
+                let kids = kids?;
+                match op {
+                    ControlOp::Sequence => Behavior::Sequence(kids),
+                    ControlOp::ReactiveSequence => Behavior::Sequence(kids).memory(false),
+                    ControlOp::Fallback => Behavior::Select(kids),
+                    ControlOp::ReactiveFallback => Behavior::Select(kids).memory(false),
+                    ControlOp::Parallel(ParallelPolicy::All) => Behavior::WhenAll(kids),
+                    ControlOp::Parallel(ParallelPolicy::Any) => Behavior::WhenAny(kids),
+                    ControlOp::Parallel(ParallelPolicy::Race) => Behavior::Race(kids),
+                }
+            }
+            PlanKind::Decorator(op, c) => {
+                let c = Box::new(to_behavior(c)?);
+                match op {
+                    DecoratorOp::Invert => Behavior::Invert(c),
+                    DecoratorOp::ForceSuccess => Behavior::AlwaysSucceed(c),
+                    _ => Behavior::Invert(Box::new(Behavior::AlwaysSucceed(c))),
+                }
+            }
+            PlanKind::Timeout(s, c) => Behavior::Timeout(*s, Box::new(to_behavior(c)?)),
+            PlanKind::Retry(k, c) if *k <= MAX_UNROLL => {
+                Behavior::Select(vec![to_behavior(c)?; *k as usize])
+            }
+            PlanKind::Repeat(Some(k), c) if *k <= MAX_UNROLL => {
+                Behavior::Sequence(vec![to_behavior(c)?; *k as usize])
+            }
+            PlanKind::Retry(..) | PlanKind::Repeat(..) => return None,
+            PlanKind::Until(b, c) => {
+                let cond = match &c.kind {
+                    PlanKind::Leaf(i) => Behavior::Action(BonsaiLeaf::WaitFor(*i as u32)),
+                    _ => return None,
+                };
+                Behavior::Race(vec![to_behavior(b)?, cond])
+            }
+            PlanKind::Wait(s) => Behavior::Wait(*s),
+            PlanKind::Leaf(i) => Behavior::Action(BonsaiLeaf::Tick(*i as u32)),
+            PlanKind::Succeed => {
+                Behavior::AlwaysSucceed(Box::new(Behavior::Action(BonsaiLeaf::Fail)))
+            }
+            PlanKind::Fail => Behavior::Action(BonsaiLeaf::Fail),
+            PlanKind::SubTree(_, body) => to_behavior(body)?,
+        })
     }
 }
 
-fn gen_node(rng: &mut Rng, depth: u32, next_id: &mut i64) -> String {
-    let leaf = depth == 0 || rng.below(3) == 0;
+/// Uniform in `0..n`.
+fn below(rng: &mut ChaCha8Rng, n: u64) -> u64 {
+    rng.random_range(0..n)
+}
+
+fn gen_node(rng: &mut ChaCha8Rng, depth: u32, next_id: &mut i64) -> String {
+    let leaf = depth == 0 || below(rng, 3) == 0;
     if leaf {
         let id = *next_id;
         *next_id += 1;
-        let run = rng.below(3);
-        let succeed = rng.below(3) != 0;
+        let run = below(rng, 3);
+        let succeed = below(rng, 3) != 0;
         return format!("Skill(\"leaf\", (id: {id}, run: {run}, succeed: {succeed}))");
     }
-    match rng.below(7) {
+    match below(rng, 7) {
         0..=2 => {
-            let name = if rng.below(2) == 0 {
+            let name = if below(rng, 2) == 0 {
                 "Sequence"
             } else {
                 "Fallback"
             };
-            let n = 1 + rng.below(4);
+            let n = 1 + below(rng, 4);
             let kids: Vec<String> = (0..n).map(|_| gen_node(rng, depth - 1, next_id)).collect();
             format!("{name}([{}])", kids.join(", "))
         }
         3 => format!("Invert({})", gen_node(rng, depth - 1, next_id)),
         4 => {
-            let d = if rng.below(2) == 0 {
+            let d = if below(rng, 2) == 0 {
                 "ForceSuccess"
             } else {
                 "ForceFailure"
@@ -135,12 +208,12 @@ fn gen_node(rng: &mut Rng, depth: u32, next_id: &mut i64) -> String {
         }
         5 => format!(
             "Retry({}, {})",
-            1 + rng.below(3),
+            1 + below(rng, 3),
             gen_node(rng, depth - 1, next_id)
         ),
         _ => format!(
             "Repeat({}, {})",
-            1 + rng.below(3),
+            1 + below(rng, 3),
             gen_node(rng, depth - 1, next_id)
         ),
     }
@@ -156,7 +229,7 @@ fn status_of(s: BStatus) -> Status {
 
 #[test]
 fn the_engine_ticks_like_bonsai_bt_where_nothing_is_pre_empted() {
-    let mut rng = Rng(2019);
+    let mut rng = ChaCha8Rng::seed_from_u64(2019);
     for case in 0..60 {
         let mut next_id = 0;
         let root = gen_node(&mut rng, 4, &mut next_id);

@@ -1,6 +1,6 @@
 //! The `sous` command line as a person uses it: exit codes, located messages, plugins, recordings.
 
-use crate::plugins::plugin_path;
+use crate::plugins::{plugin_dir, plugin_path};
 use crate::support::{scratch, write};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -94,7 +94,7 @@ fn validate_accepts_a_good_tree_and_prints_it_as_dot() {
 fn refused_plugins_exit_2_with_their_reason_and_nothing_runs() {
     let tree = write(&scratch(), "ok.ron", "Tree(root: Wait(0.1))");
     let not_lib = write(&scratch(), "libtext.so", "text");
-    let old = plugin_path("sous-plugin-old-abi");
+    let old = plugin_path("sous.old");
     let robot = setup();
     for (plugin, says) in [
         (not_lib.as_path(), "not a loadable library"),
@@ -121,7 +121,7 @@ fn refused_plugins_exit_2_with_their_reason_and_nothing_runs() {
 
 #[test]
 fn nodes_lists_plugin_nodes_with_their_origin() {
-    let lib = plugin_path("sous-plugin-example");
+    let lib = plugin_path("sous.example");
     let out = sous(&["nodes", "--plugin", lib.to_str().unwrap()]);
     let (stdout, err) = text(&out);
     assert_eq!(out.status.code(), Some(0), "{err}");
@@ -130,6 +130,34 @@ fn nodes_lists_plugin_nodes_with_their_origin() {
         "{stdout}"
     );
     assert!(stdout.contains("core.event"), "{stdout}");
+    let out = sous(&["nodes", "--json", "--plugin", lib.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(0), "{:?}", text(&out));
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let nodes = json["nodes"].as_array().unwrap();
+    let find = |name: &str| nodes.iter().find(|n| n["name"] == name).unwrap().clone();
+    let wiggle = find("example.wiggle");
+    assert_eq!(wiggle["package"], "sous.example");
+    assert_eq!(wiggle["origin"], "plugin");
+    assert_eq!(wiggle["path"], lib.to_str().unwrap());
+    assert_eq!(wiggle["kind"], "skill");
+    assert_eq!(wiggle["params"][0]["name"], "arm");
+    let contact = find("motion.move_until_contact");
+    assert_eq!(contact["package"], "sous.motion");
+    assert_eq!(contact["origin"], "builtin");
+    assert!(contact["path"].is_null());
+    assert!(
+        nodes
+            .iter()
+            .all(|n| n["package"].is_string() && n["origin"].is_string()),
+        "every node names its package and origin"
+    );
+    let backends = json["backends"].as_array().unwrap();
+    assert!(
+        backends
+            .iter()
+            .any(|b| b["setup_kind"] == "SimSetup" && b["package"] == "sous.sim"),
+        "{backends:?}"
+    );
     let md = text(&sous(&["nodes", "--markdown"])).0;
     assert!(
         md.contains("## `core.event` (condition)")
@@ -390,4 +418,154 @@ fn every_simulated_sensor_fault_stops_the_run_safely() {
         let t = s["safety_stops"][0]["t"].as_f64().unwrap();
         assert!((1.0..1.06).contains(&t), "{fault}: stopped at {t} s");
     }
+}
+
+/// `sous` run from the project root with the plugin search path set to the folder `cargo test`
+/// builds the workspace's plugins into.
+fn sous_with_plugins(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_sous"))
+        .current_dir(project_root())
+        .env("SOUS_PLUGIN_PATH", plugin_dir())
+        .args(args)
+        .output()
+        .expect("sous runs")
+}
+
+#[test]
+fn the_example_plugin_demo_runs_with_its_plugin_found_by_the_search_path() {
+    let out = sous_with_plugins(&["run", "plugins/example/demo.ron"]);
+    let (stdout, err) = text(&out);
+    assert_eq!(out.status.code(), Some(0), "{stdout}{err}");
+    assert!(
+        stdout.contains("example.wiggle") || stdout.contains("wiggle"),
+        "{stdout}"
+    );
+    assert!(stdout.contains("event pressed from force_peak"), "{stdout}");
+}
+
+#[test]
+fn a_required_package_that_is_nowhere_is_a_located_error_naming_where_sous_looked() {
+    let dir = scratch();
+    let tree = write(
+        &dir,
+        "peel.ron",
+        "Tree(\n  requires: [\"sous.motion\", \"acme.peeler\"],\n  root: Wait(0.1),\n)",
+    );
+    let out = sous_with_plugins(&["validate", tree.to_str().unwrap()]);
+    let (_, err) = text(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    let at = format!("{}:2:29:", tree.display());
+    assert!(err.contains(&at), "{err}");
+    assert!(err.contains("package `acme.peeler`"), "{err}");
+    assert!(err.contains("libacme_peeler.so"), "{err}");
+    assert!(
+        err.contains(&dir.join("plugins").display().to_string())
+            && err.contains(&plugin_dir().display().to_string()),
+        "names the folders it looked in: {err}"
+    );
+}
+
+#[test]
+fn a_sensor_plugin_stream_feeds_a_monitor_of_another_plugin_and_is_recorded() {
+    let dir = scratch();
+    let record = dir.join("edge.mcap");
+    let summary = dir.join("edge.json");
+    let out = sous_with_plugins(&[
+        "run",
+        "plugins/edge/demo.ron",
+        "--record",
+        record.to_str().unwrap(),
+        "--summary",
+        summary.to_str().unwrap(),
+        "--quiet",
+    ]);
+    let (stdout, err) = text(&out);
+    assert_eq!(out.status.code(), Some(0), "{stdout}{err}");
+    let bytes = std::fs::read(&record).unwrap();
+    let mut frames = 0;
+    let mut peak_along: f64 = 0.0;
+    let mut peak_written = false;
+    for msg in mcap::MessageStream::new(&bytes).unwrap() {
+        let msg = msg.unwrap();
+        let v: serde_json::Value = serde_json::from_slice(&msg.data).unwrap();
+        if msg.channel.topic == "/sous/stream/knife_edge_speed" {
+            assert_eq!(
+                v["channels"],
+                serde_json::json!(["along", "across", "down", "accel"])
+            );
+            for f in v["frames"].as_array().unwrap() {
+                frames += 1;
+                peak_along = peak_along.max(f[0].as_f64().unwrap().abs());
+            }
+        }
+        if msg.channel.topic == "/sous/blackboard"
+            && v["key"] == "edge_stroke_peak"
+            && v["value"]["Number"].as_f64().is_some_and(|p| p > 0.1)
+        {
+            peak_written = true;
+        }
+    }
+    // 500 frames a second over a run of more than a second.
+    assert!(frames > 500, "{frames} frames recorded");
+    assert!(
+        peak_along > 0.1,
+        "the wiggle sawed the knife along its edge: {peak_along}"
+    );
+    assert!(
+        peak_written,
+        "the monitor of the other plugin wrote the stroke's peak, which ended the wiggle"
+    );
+}
+
+#[test]
+fn validate_reads_the_setup_file_and_starts_no_simulation() {
+    // A setup whose food folder does not exist: opening the simulator reads it, describing the robot
+    // does not.
+    let robots = project_root().join("robots");
+    let text_of = std::fs::read_to_string(robots.join("sim.ron")).unwrap();
+    let dir = scratch();
+    std::fs::copy(robots.join("panda.urdf"), dir.join("panda.urdf")).unwrap();
+    let moved = text_of.replace("foods_dir: \"../foods\"", "foods_dir: \"no/such/folder\"");
+    assert_ne!(moved, text_of, "robots/sim.ron names its food folder");
+    let robot = write(&dir, "sim.ron", &moved);
+    let tree = project_root().join("trees/cut.ron");
+    let out = sous(&[
+        "validate",
+        tree.to_str().unwrap(),
+        "--robot",
+        robot.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{:?}", text(&out));
+    let out = sous(&[
+        "run",
+        tree.to_str().unwrap(),
+        "--robot",
+        robot.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(out.status.code(), Some(2), "{:?}", text(&out));
+}
+
+#[test]
+fn a_condition_reading_a_key_nothing_writes_is_a_located_error() {
+    let tree = write(
+        &scratch(),
+        "reads.ron",
+        "Tree(\n  root: Sequence([\n    Wait(0.1),\n    Condition(key: \"board_found\", eq: true),\n  ]),\n)",
+    );
+    let out = sous(&[
+        "validate",
+        tree.to_str().unwrap(),
+        "--robot",
+        setup().to_str().unwrap(),
+    ]);
+    let (_, err) = text(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains(&format!("{}:4:5:", tree.display())), "{err}");
+    assert!(
+        err.contains(
+            "reads blackboard key `board_found`, which nothing in this tree writes or sets"
+        ),
+        "{err}"
+    );
 }

@@ -1,5 +1,6 @@
 //! End-to-end tests of sous, in one test binary: tick semantics through the executor, malformed trees,
-//! plugins over the C ABI, and the `sous` command line.
+//! plugins over the C ABI, the `sous` command line, and every built-in node kind built from its schema
+//! alone.
 
 #![allow(
     clippy::unwrap_used,
@@ -10,6 +11,7 @@ mod bonsai;
 mod cli;
 mod cutting;
 mod engine;
+mod every_node;
 mod malformed;
 mod plugins;
 mod support;

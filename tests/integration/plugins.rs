@@ -9,17 +9,15 @@ use sous_framework::scripted::{ScriptedBackend, Wall};
 use sous_framework::{LoadOptions, Origin, load_tree};
 use std::path::PathBuf;
 
-/// The cdylib of a workspace plugin crate, built next to this test binary by `cargo test`.
-pub fn plugin_path(crate_name: &str) -> PathBuf {
+/// The folder `cargo test` builds the workspace's plugin libraries into: beside this test binary.
+pub fn plugin_dir() -> PathBuf {
     let exe = std::env::current_exe().unwrap();
-    let deps = exe.parent().unwrap();
-    let file = format!(
-        "{}{}{}",
-        std::env::consts::DLL_PREFIX,
-        crate_name.replace('-', "_"),
-        std::env::consts::DLL_SUFFIX
-    );
-    let path = deps.join(&file);
+    exe.parent().unwrap().to_path_buf()
+}
+
+/// The library of a workspace plugin package, built next to this test binary by `cargo test`.
+pub fn plugin_path(package: &str) -> PathBuf {
+    let path = plugin_dir().join(sous_framework::plugin::library_file_name(package));
     assert!(path.exists(), "{} was not built", path.display());
     path
 }
@@ -27,10 +25,18 @@ pub fn plugin_path(crate_name: &str) -> PathBuf {
 #[test]
 fn the_example_plugin_registers_its_nodes_with_their_origin_and_schema() {
     let (mut reg, _) = registry();
-    let path = plugin_path("sous-plugin-example");
+    let path = plugin_path("sous.example");
     let loaded = load_plugin(&path, &mut reg).unwrap();
     assert_eq!(loaded.name, "sous.example");
-    assert_eq!(loaded.nodes, ["example.wiggle", "example.force_peak"]);
+    assert_eq!(
+        loaded.nodes,
+        [
+            "example.wiggle",
+            "example.force_peak",
+            "example.above",
+            "example.stream_peak"
+        ]
+    );
     let wiggle = reg.lookup("wiggle").unwrap();
     assert_eq!(
         wiggle.origin,
@@ -51,7 +57,7 @@ fn the_example_plugin_registers_its_nodes_with_their_origin_and_schema() {
 #[test]
 fn a_tree_runs_a_plugin_skill_and_a_plugin_monitor() {
     let (mut reg, _) = registry();
-    load_plugin(&plugin_path("sous-plugin-example"), &mut reg).unwrap();
+    load_plugin(&plugin_path("sous.example"), &mut reg).unwrap();
     let dir = scratch();
     let path = write(
         &dir,
@@ -155,10 +161,11 @@ fn a_library_without_the_entry_symbol_is_refused() {
 #[test]
 fn a_plugin_built_for_another_abi_is_refused_before_any_other_call() {
     let (mut reg, _) = registry();
-    let err = load_plugin(&plugin_path("sous-plugin-old-abi"), &mut reg).unwrap_err();
+    let err = load_plugin(&plugin_path("sous.old"), &mut reg).unwrap_err();
     assert!(matches!(err, PluginError::AbiMismatch { .. }), "{err}");
     assert!(
-        err.to_string().contains("built for sous plugin ABI 0.7"),
+        err.to_string()
+            .contains("built for sous plugin ABI 1.0, this sous speaks 2.0"),
         "{err}"
     );
     assert_eq!(
@@ -171,7 +178,7 @@ fn a_plugin_built_for_another_abi_is_refused_before_any_other_call() {
 #[test]
 fn a_panicking_plugin_fails_its_node_holds_its_arm_and_the_tree_goes_on() {
     let (mut reg, log) = registry();
-    load_plugin(&plugin_path("sous-plugin-faulty"), &mut reg).unwrap();
+    load_plugin(&plugin_path("sous.faulty"), &mut reg).unwrap();
     let dir = scratch();
     let path = write(
         &dir,
@@ -219,4 +226,209 @@ fn a_panicking_plugin_fails_its_node_holds_its_arm_and_the_tree_goes_on() {
         report.errors
     );
     assert_eq!(*log.lock().unwrap(), ["start:after", "tick:after"]);
+}
+
+#[test]
+fn a_package_linked_in_and_the_same_package_loaded_as_a_plugin_register_the_same_nodes() {
+    let mut linked = sous_framework::Registry::new();
+    linked
+        .add_package(
+            &sous_example::ExamplePackage,
+            Origin::Builtin {
+                package: "sous.example".into(),
+            },
+        )
+        .unwrap();
+    let mut loaded = sous_framework::Registry::new();
+    let path = plugin_path("sous.example");
+    load_plugin(&path, &mut loaded).unwrap();
+    let specs = |r: &sous_framework::Registry| -> Vec<sous_api::NodeSpec> {
+        r.entries().iter().map(|e| e.spec.clone()).collect()
+    };
+    assert_eq!(specs(&linked), specs(&loaded));
+    assert_eq!(specs(&linked).len(), 4);
+    assert!(loaded.entries().iter().all(|e| e.origin
+        == Origin::Plugin {
+            package: "sous.example".into(),
+            path: path.clone()
+        }));
+}
+
+/// A host skill that writes one value of every type under `rt.*`, then succeeds.
+struct WriteAll {
+    keys: Vec<(sous_api::KeyId, sous_api::Value)>,
+}
+
+impl sous_api::Skill for WriteAll {
+    fn tick(
+        &mut self,
+        ctx: &mut sous_api::TickContext<'_>,
+    ) -> Result<sous_api::Status, sous_api::NodeError> {
+        for (k, v) in &self.keys {
+            ctx.blackboard.set(*k, v.clone()).unwrap();
+        }
+        Ok(sous_api::Status::Success)
+    }
+}
+
+fn every_type() -> Vec<(&'static str, sous_api::Value)> {
+    use sous_api::nalgebra::{Isometry3, Translation3, UnitQuaternion};
+    use sous_api::{ClassProbabilities, Value};
+    vec![
+        ("bool", Value::Bool(true)),
+        ("number", Value::Number(-2.5e-3)),
+        ("text", Value::Text("tomato (old)".into())),
+        ("vector", Value::Vector(vec![0.019, 0.013, -1.0])),
+        (
+            "pose",
+            Value::Pose(Isometry3::from_parts(
+                Translation3::new(0.64, -0.02, 0.031),
+                UnitQuaternion::from_euler_angles(3.1, 0.05, -0.4),
+            )),
+        ),
+        (
+            "classes",
+            Value::Classes(ClassProbabilities {
+                labels: vec!["cucumber".into(), "zucchini".into(), "tofu".into()],
+                p: vec![0.7, 0.25, 0.05],
+            }),
+        ),
+    ]
+}
+
+#[test]
+fn blackboard_values_of_every_type_cross_the_plugin_boundary_both_ways() {
+    use sous_api::{Factory, NodeKind, NodeSpec, Value};
+    let (mut reg, _) = registry();
+    reg.insert(
+        NodeSpec {
+            name: "test.write_all".into(),
+            kind: NodeKind::Skill,
+            summary: "writes a value of every type".into(),
+            params: vec![],
+        },
+        Factory::Skill(Box::new(|_, ctx| {
+            let mut keys = Vec::new();
+            for (name, v) in every_type() {
+                keys.push((ctx.writes("key", &format!("rt.{name}"), v.value_type())?, v));
+            }
+            Ok(Box::new(WriteAll { keys }))
+        })),
+        Origin::Builtin {
+            package: "test".into(),
+        },
+    )
+    .unwrap();
+    load_plugin(&plugin_path("sous.faulty"), &mut reg).unwrap();
+    let dir = scratch();
+    let path = write(
+        &dir,
+        "t.ron",
+        r#"Tree(
+            requires: ["test", "sous.faulty"],
+            root: Sequence([Skill("write_all"), Skill("echo", (prefix: "rt"))]),
+        )"#,
+    );
+    let backend = ScriptedBackend::bimanual();
+    let info = sous_api::Backend::info(&backend).clone();
+    let tree = load_tree(
+        &path,
+        &reg,
+        &LoadOptions {
+            backend: Some(info.clone()),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let built = build_tree(&tree, &reg, &info, &dir).unwrap();
+    let mut ex = Executor::new(backend, built, vec![], Default::default()).unwrap();
+    let status = loop {
+        if let Some(s) = ex.step() {
+            break s;
+        }
+    };
+    assert_eq!(status, RunStatus::Success);
+    let bb = ex.blackboard();
+    let back = |name: &str| bb.get(bb.key(&format!("rt.{name}.back")).unwrap()).cloned();
+    for (name, sent) in every_type() {
+        let got = back(name).unwrap_or_else(|| panic!("rt.{name}.back was not written"));
+        match (sent, got) {
+            (Value::Bool(a), Value::Bool(b)) => assert_eq!(b, !a),
+            (Value::Number(a), Value::Number(b)) => assert_eq!(b, a + 1.0),
+            (Value::Text(a), Value::Text(b)) => assert_eq!(b, format!("{a}!")),
+            (Value::Vector(a), Value::Vector(b)) => {
+                assert_eq!(b, a.into_iter().rev().collect::<Vec<_>>())
+            }
+            (Value::Pose(a), Value::Pose(b)) => {
+                let want = sous_api::nalgebra::Translation3::new(0.01, 0.0, 0.0)
+                    * a
+                    * sous_api::nalgebra::UnitQuaternion::from_euler_angles(0.0, 0.0, 0.1);
+                assert!((b.translation.vector - want.translation.vector).norm() < 1e-12);
+                assert!(b.rotation.angle_to(&want.rotation) < 1e-9);
+            }
+            (Value::Classes(a), Value::Classes(b)) => {
+                assert_eq!(b.labels, a.labels.into_iter().rev().collect::<Vec<_>>());
+                assert_eq!(b.p, a.p.into_iter().rev().collect::<Vec<_>>());
+            }
+            (sent, got) => panic!("{name}: sent {sent:?}, got {got:?}"),
+        }
+    }
+}
+
+#[test]
+fn a_plugin_node_reading_a_key_nothing_writes_is_refused_at_its_parameter() {
+    let (mut reg, _) = registry();
+    load_plugin(&plugin_path("sous.example"), &mut reg).unwrap();
+    let dir = scratch();
+    let path = write(
+        &dir,
+        "t.ron",
+        "Tree(\n  requires: [\"sous.example\"],\n  root: Condition(\"example.above\", (key: \"nobody_writes\", value: 1.0)),\n)",
+    );
+    let backend = ScriptedBackend::bimanual();
+    let info = sous_api::Backend::info(&backend).clone();
+    let tree = load_tree(
+        &path,
+        &reg,
+        &LoadOptions {
+            backend: Some(info.clone()),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let err = build_tree(&tree, &reg, &info, &dir)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains(":3:42:"),
+        "located at the `key` parameter: {err}"
+    );
+    assert!(
+        err.contains("`example.above` reads blackboard key `nobody_writes`"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_plugin_node_is_built_against_the_real_backend_description() {
+    let (mut reg, _) = registry();
+    load_plugin(&plugin_path("sous.example"), &mut reg).unwrap();
+    let dir = scratch();
+    let path = write(
+        &dir,
+        "t.ron",
+        "Tree(\n  requires: [\"sous.example\"],\n  root: Skill(\"example.wiggle\", (arm: \"spoon\")),\n)",
+    );
+    let backend = ScriptedBackend::bimanual();
+    let info = sous_api::Backend::info(&backend).clone();
+    let tree = load_tree(&path, &reg, &LoadOptions::default()).unwrap();
+    let err = build_tree(&tree, &reg, &info, &dir)
+        .unwrap_err()
+        .to_string();
+    let arms: Vec<&str> = info.arms.iter().map(|a| a.name.as_str()).collect();
+    assert!(
+        err.contains(&format!("its arms are: {}", arms.join(", "))),
+        "the plugin saw the backend's arms: {err}"
+    );
+    assert!(err.contains(":3:"), "located in the tree: {err}");
 }

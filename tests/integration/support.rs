@@ -232,7 +232,7 @@ impl Package for TestPackage {
                 let c: PostAtConfig =
                     ron::from_str(config).map_err(|e| BuildError::new(e.to_string()))?;
                 Ok(Box::new(PostAt {
-                    kind: ctx.blackboard.event_kind(&c.event),
+                    kind: ctx.event(&c.event),
                     at: c.at,
                     done: false,
                 }))

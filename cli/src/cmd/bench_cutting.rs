@@ -75,14 +75,15 @@ fn trial(args: &Args, food: &str, seed: u64, fixed: bool) -> Result<(Vec<f64>, b
         plugins: Vec::new(),
     };
     let loaded = load_and_build(&tree_args, false)?;
+    let backend = loaded.open_robot(&tree_args)?;
     let paths: Vec<String> = loaded.tree.leaves.iter().map(|l| l.path.clone()).collect();
     let options = RunOptions {
         max_time: 300.0,
-        safety: loaded.robot.safety.clone(),
+        safety: loaded.description.safety.clone(),
     };
     let dmp_starts = Rc::new(RefCell::new(Vec::new()));
     let starts = Rc::clone(&dmp_starts);
-    let executor = Executor::new(loaded.robot.backend, loaded.built, paths, options)
+    let executor = Executor::new(backend, loaded.built, paths, options)
         .map_err(CliError::BadInput)?
         .with_observer(move |p| {
             if let Progress::Leaf {

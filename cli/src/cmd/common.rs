@@ -1,9 +1,10 @@
 //! What `run` and `validate` share: reading a tree for a robot, with every check before motion.
 
 use crate::error::CliError;
-use crate::robot::{DEFAULT_SETUP, Robot, RobotRequest};
+use crate::robot::DEFAULT_SETUP;
+use sous_api::{Backend, BackendDescription, OpenOptions};
 use sous_framework::build::{BuiltTree, build_tree, project_root};
-use sous_framework::{LoadOptions, LoadedTree, load_tree};
+use sous_framework::{LoadOptions, LoadedTree, Registry, load_tree};
 use std::path::PathBuf;
 use std::sync::Arc;
 
@@ -35,10 +36,12 @@ pub struct TreeArgs {
     pub plugins: Vec<PathBuf>,
 }
 
-/// A tree checked and built for a robot.
+/// A tree checked and built against a robot's description; nothing is connected or started yet.
 pub struct Loaded {
-    /// The robot.
-    pub robot: Robot,
+    /// The registry the tree was checked against, with its backends.
+    pub registry: Registry,
+    /// What the setup file says about the robot.
+    pub description: BackendDescription,
     /// The loaded tree.
     pub tree: LoadedTree,
     /// The built tree.
@@ -47,11 +50,35 @@ pub struct Loaded {
     pub setup: PathBuf,
 }
 
-/// Loads the registry, the robot and the tree, and builds every node: all of it before anything moves.
-/// With `library`, a file of subtrees only is accepted and each subtree checked with its defaults
-/// (`validate`); without, a tree must have a root (`run`).
+impl Loaded {
+    /// Opens the robot the tree was checked against (`run`); `validate` never does.
+    pub fn open_robot(&self, args: &TreeArgs) -> Result<Box<dyn Backend>, CliError> {
+        let options = OpenOptions {
+            seed: args.seed,
+            food: args.food.clone(),
+        };
+        let (backend, _) = self
+            .registry
+            .open_setup(&self.setup, &options)
+            .map_err(|e| CliError::BadInput(e.message))?;
+        if backend.info() != &self.description.info {
+            return Err(CliError::BadInput(format!(
+                "{}: the robot that opened differs from its description (arms, microphones or rates); the tree was checked against the description",
+                self.setup.display()
+            )));
+        }
+        Ok(backend)
+    }
+}
+
+/// Loads the registry (built-ins, `--plugin` libraries and the plugins the tree requires), reads the
+/// setup file's description of the robot, loads the tree and builds every node: all of it before
+/// anything moves, and without connecting to a robot or starting a simulation. With `library`, a
+/// file of subtrees only is accepted and each subtree checked with its defaults (`validate`);
+/// without, a tree must have a root (`run`).
 pub fn load_and_build(args: &TreeArgs, library: bool) -> Result<Loaded, CliError> {
-    let registry = crate::packages::registry(&args.plugins)?;
+    let mut registry = crate::packages::registry(&args.plugins)?;
+    crate::packages::load_required(&args.tree, &mut registry)?;
     let mut overrides = Vec::new();
     for s in &args.set {
         let Some((name, value)) = s.split_once('=') else {
@@ -67,12 +94,10 @@ pub fn load_and_build(args: &TreeArgs, library: bool) -> Result<Loaded, CliError
     if let Some(t) = args.thickness {
         overrides.push(("thickness".into(), sous_api::format_float(t)));
     }
-    let robot = crate::robot::open(&RobotRequest {
-        setup: args.robot.clone(),
-        seed: args.seed,
-        food: args.food.clone(),
-    })?;
-    let info = robot.backend.info().clone();
+    let description = registry
+        .describe_setup(&args.robot)
+        .map_err(|e| CliError::BadInput(e.message))?;
+    let info = description.info.clone();
     let optional_overrides = args
         .food
         .iter()
@@ -90,7 +115,8 @@ pub fn load_and_build(args: &TreeArgs, library: bool) -> Result<Loaded, CliError
     let built = build_tree(&tree, &registry, &info, &root)
         .map_err(|d| CliError::BadInput(d.to_string().trim_end().to_string()))?;
     Ok(Loaded {
-        robot,
+        registry,
+        description,
         tree,
         built,
         setup: args.robot.clone(),

@@ -1,6 +1,7 @@
 //! `sous nodes`: every registered node kind, with its origin and parameters.
 
 use crate::error::{CliError, CliResult};
+use sous_framework::{Origin, Registry};
 use std::path::PathBuf;
 
 /// Arguments of `sous nodes`.
@@ -15,6 +16,69 @@ pub struct Args {
     /// Check every entry's schema (docs present, defaults of the right type); exit 1 on a problem.
     #[arg(long)]
     check: bool,
+    /// Print every node kind, package and backend as JSON: name, kind, summary, parameters, package,
+    /// origin (`builtin`, or the plugin's library file).
+    #[arg(long)]
+    json: bool,
+}
+
+fn origin_json(origin: &Origin) -> serde_json::Value {
+    match origin {
+        Origin::Builtin { package } => {
+            serde_json::json!({"package": package, "origin": "builtin", "path": null})
+        }
+        Origin::Plugin { package, path } => serde_json::json!({
+            "package": package,
+            "origin": "plugin",
+            "path": path.display().to_string(),
+        }),
+    }
+}
+
+fn registry_json(registry: &Registry) -> serde_json::Value {
+    let with_origin = |mut v: serde_json::Value, origin: &Origin| {
+        if let (Some(obj), serde_json::Value::Object(o)) = (v.as_object_mut(), origin_json(origin))
+        {
+            obj.extend(o);
+        }
+        v
+    };
+    let nodes: Vec<_> = registry
+        .entries()
+        .iter()
+        .map(|e| {
+            with_origin(
+                serde_json::json!({
+                    "name": e.spec.name,
+                    "kind": e.spec.kind.name(),
+                    "summary": e.spec.summary,
+                    "params": e.spec.params,
+                }),
+                &e.origin,
+            )
+        })
+        .collect();
+    let packages: Vec<_> = registry
+        .packages()
+        .iter()
+        .map(|p| {
+            with_origin(
+                serde_json::json!({"id": p.id, "version": p.version}),
+                &p.origin,
+            )
+        })
+        .collect();
+    let backends: Vec<_> = registry
+        .backends()
+        .iter()
+        .map(|b| {
+            with_origin(
+                serde_json::json!({"setup_kind": b.setup_kind, "summary": b.backend.summary()}),
+                &b.origin,
+            )
+        })
+        .collect();
+    serde_json::json!({"nodes": nodes, "packages": packages, "backends": backends})
 }
 
 /// Runs the command.
@@ -32,6 +96,12 @@ pub fn run(args: Args) -> CliResult {
             )));
         }
         println!("{} node kinds checked", registry.entries().len());
+        return Ok(());
+    }
+    if args.json {
+        let text = serde_json::to_string_pretty(&registry_json(&registry))
+            .map_err(|e| CliError::Failed(e.to_string()))?;
+        println!("{text}");
         return Ok(());
     }
     if args.markdown {

@@ -40,16 +40,17 @@ pub struct Args {
 /// Runs the command.
 pub fn run(args: Args) -> CliResult {
     let loaded = load_and_build(&args.tree, false)?;
+    let backend = loaded.open_robot(&args.tree)?;
     let tree_name = loaded.tree.file.display().to_string();
-    let info = loaded.robot.backend.info().clone();
+    let info = loaded.description.info.clone();
     let paths: Vec<String> = loaded.tree.leaves.iter().map(|l| l.path.clone()).collect();
     let options = RunOptions {
         max_time: args.max_time,
-        safety: loaded.robot.safety.clone(),
+        safety: loaded.description.safety.clone(),
     };
     let food_key = loaded.built.blackboard.key("food");
-    let mut executor = Executor::new(loaded.robot.backend, loaded.built, paths.clone(), options)
-        .map_err(CliError::BadInput)?;
+    let mut executor =
+        Executor::new(backend, loaded.built, paths.clone(), options).map_err(CliError::BadInput)?;
     if let Some(path) = &args.record {
         let rec = Recorder::create(path, paths).map_err(|e| CliError::BadInput(e.to_string()))?;
         executor = executor.with_recorder(rec);

@@ -1,5 +1,6 @@
 //! `sous validate`: loads a tree, its includes, its plugins and every node's parameters, and reports
-//! every problem at once. Nothing moves.
+//! every problem at once. It checks the tree against the setup file's description of the robot and
+//! connects to nothing: no robot is reached and no simulation starts.
 
 use crate::cmd::common::{TreeArgs, load_and_build};
 use crate::error::CliResult;
@@ -23,11 +24,12 @@ pub fn run(args: Args) -> CliResult {
     }
     let t = &loaded.tree;
     println!(
-        "{}: valid ({} nodes, {} leaves, {} monitors, on {})",
+        "{}: valid ({} nodes, {} leaves, {} monitors, {} sensors, on {})",
         t.file.display(),
         loaded.built.engine.node_count(),
         t.leaves.len(),
         t.monitors.len(),
+        t.sensors.len(),
         loaded.setup.display()
     );
     Ok(())

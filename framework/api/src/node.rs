@@ -264,6 +264,9 @@ impl BuildError {
 pub enum KeyAccess {
     /// The node only reads the key: someone else must write it, or the tree must set it.
     Read,
+    /// The node reads the key when something has written it, and does without it otherwise (an
+    /// override): nothing needs to write it.
+    ReadIfSet,
     /// The node writes the key (and may read it back).
     Write,
 }
@@ -363,6 +366,17 @@ impl<'a> BuildContext<'a> {
     /// else in the tree must write it.
     pub fn reads(&mut self, param: &str, name: &str, ty: ValueType) -> Result<KeyId, BuildError> {
         self.declare(Some(param), name, ty, KeyAccess::Read)
+    }
+
+    /// Declares that the node reads key `name` of type `ty` when something has written it, and does
+    /// without it otherwise: unlike [`reads`](Self::reads), no writer is required.
+    pub fn reads_if_set(
+        &mut self,
+        param: &str,
+        name: &str,
+        ty: ValueType,
+    ) -> Result<KeyId, BuildError> {
+        self.declare(Some(param), name, ty, KeyAccess::ReadIfSet)
     }
 
     /// Declares that the node writes key `name` of type `ty`, named by parameter `param`.

@@ -8,7 +8,8 @@ use crate::registry::Registry;
 use crate::ron_ast::Span;
 use crate::tree::load::{LeafPlanKind, LoadedTree};
 use sous_api::{
-    BackendInfo, Blackboard, BuildContext, BuildError, Factory, Monitor, Value, ValueType,
+    BackendInfo, Blackboard, BuildContext, BuildError, Factory, KeyAccess, KeyUse, Monitor, Sensor,
+    StreamInfo, Value, ValueType,
 };
 use std::path::Path;
 use std::sync::Arc;
@@ -34,6 +35,25 @@ impl std::fmt::Debug for MonitorSlot {
     }
 }
 
+/// A sensor with its stream.
+pub struct SensorSlot {
+    /// The registry name.
+    pub name: String,
+    /// The sensor.
+    pub sensor: Box<dyn Sensor>,
+    /// The stream it publishes.
+    pub stream: StreamInfo,
+}
+
+impl std::fmt::Debug for SensorSlot {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SensorSlot")
+            .field("name", &self.name)
+            .field("stream", &self.stream)
+            .finish()
+    }
+}
+
 /// A tree built for one backend.
 #[derive(Debug)]
 pub struct BuiltTree {
@@ -41,11 +61,55 @@ pub struct BuiltTree {
     pub engine: Engine,
     /// The monitors.
     pub monitors: Vec<MonitorSlot>,
+    /// The sensors, in stream order ([`sous_api::StreamId`]).
+    pub sensors: Vec<SensorSlot>,
     /// The blackboard, with every key declared.
     pub blackboard: Blackboard,
 }
 
-/// Builds every leaf and monitor of a loaded tree.
+/// One use of a blackboard key by a node of the tree, with where to point when it is wrong.
+struct LocatedUse {
+    key: KeyUse,
+    node: String,
+    file: Arc<Path>,
+    span: Span,
+}
+
+/// Takes the key uses a node declared while it was built, located at the parameter that named each
+/// key (else at the node).
+fn record_uses(
+    uses: &mut Vec<LocatedUse>,
+    ctx: &mut BuildContext<'_>,
+    node: &str,
+    file: &Arc<Path>,
+    span: Span,
+    param_spans: &[(String, Span)],
+) {
+    for key in ctx.take_key_uses() {
+        let span = key
+            .param
+            .as_ref()
+            .and_then(|p| param_spans.iter().find(|(n, _)| n == p).map(|(_, s)| *s))
+            .unwrap_or(span);
+        uses.push(LocatedUse {
+            key,
+            node: node.to_string(),
+            file: file.clone(),
+            span,
+        });
+    }
+}
+
+/// Where a build error points: at the parameter it names, when the node has it, else at the node.
+fn locate(err: &BuildError, span: Span, param_spans: &[(String, Span)]) -> Span {
+    err.param
+        .as_ref()
+        .and_then(|p| param_spans.iter().find(|(n, _)| n == p).map(|(_, s)| *s))
+        .unwrap_or(span)
+}
+
+/// Builds every sensor, leaf and monitor of a loaded tree, then checks that every blackboard key a
+/// node reads is written by a node or set by the tree.
 pub fn build_tree(
     tree: &LoadedTree,
     registry: &Registry,
@@ -54,19 +118,75 @@ pub fn build_tree(
 ) -> Result<BuiltTree, Diagnostics> {
     let mut diags = Diagnostics::new();
     let mut blackboard = Blackboard::new();
+    let mut uses: Vec<LocatedUse> = Vec::new();
+    // Sensors first: their streams are what monitors subscribe to.
+    let mut sensors = Vec::new();
+    let mut streams: Vec<StreamInfo> = Vec::new();
+    for s in &tree.sensors {
+        let Some(Factory::Sensor(f)) = registry.lookup(&s.entry).ok().map(|e| &e.factory) else {
+            diags.error(
+                &s.file,
+                s.span,
+                format!("`{}` is not a registered sensor", s.entry),
+            );
+            continue;
+        };
+        let mut ctx = BuildContext::new(backend, &mut blackboard, base_dir, &[]);
+        let built = f(&s.config, &mut ctx);
+        record_uses(
+            &mut uses,
+            &mut ctx,
+            &s.entry,
+            &s.file,
+            s.span,
+            &s.param_spans,
+        );
+        match built {
+            Ok(sensor) => {
+                let stream = sensor.stream();
+                let period = 1.0 / stream.rate;
+                let problem = if !(stream.rate.is_finite() && stream.rate > 0.0) {
+                    Some(format!(
+                        "publishes at {} Hz; the rate must be positive",
+                        stream.rate
+                    ))
+                } else if period < backend.control_period * (1.0 - 1e-9) {
+                    Some(format!(
+                        "publishes at {} Hz, faster than the control rate of {} Hz",
+                        stream.rate,
+                        1.0 / backend.control_period
+                    ))
+                } else if stream.channels.is_empty() {
+                    Some("publishes a stream without channels".to_string())
+                } else if streams.iter().any(|o| o.name == stream.name) {
+                    Some(format!(
+                        "publishes stream `{}`, which another sensor of this tree publishes already",
+                        stream.name
+                    ))
+                } else {
+                    None
+                };
+                if let Some(problem) = problem {
+                    diags.error(&s.file, s.span, format!("sensor `{}` {problem}", s.entry));
+                    continue;
+                }
+                streams.push(stream.clone());
+                sensors.push(SensorSlot {
+                    name: s.entry.clone(),
+                    sensor,
+                    stream,
+                });
+            }
+            Err(err) => diags.error(
+                &s.file,
+                locate(&err, s.span, &s.param_spans),
+                format!("cannot build sensor `{}`: {}", s.entry, err.message),
+            ),
+        }
+    }
+
     let mut leaves = Vec::with_capacity(tree.leaves.len());
     for leaf in &tree.leaves {
-        let locate = |err: &BuildError| -> Span {
-            err.param
-                .as_ref()
-                .and_then(|p| {
-                    leaf.param_spans
-                        .iter()
-                        .find(|(n, _)| n == p)
-                        .map(|(_, s)| *s)
-                })
-                .unwrap_or(leaf.span)
-        };
         let built = match &leaf.kind {
             LeafPlanKind::Registered { entry, config, .. } => {
                 let Ok(e) = registry.lookup(entry) else {
@@ -77,25 +197,43 @@ pub fn build_tree(
                     );
                     continue;
                 };
-                let mut ctx = BuildContext {
-                    backend,
-                    blackboard: &mut blackboard,
-                    base_dir,
-                };
+                let mut ctx = BuildContext::new(backend, &mut blackboard, base_dir, &streams);
                 let result = match &e.factory {
                     Factory::Skill(f) => f(config, &mut ctx).map(LeafNode::Skill),
                     Factory::Condition(f) => f(config, &mut ctx).map(LeafNode::Condition),
-                    Factory::Monitor(_) => Err(BuildError::new("a monitor cannot be a leaf")),
+                    Factory::Monitor(_) | Factory::Sensor(_) => Err(BuildError::new(format!(
+                        "a {} cannot be a leaf",
+                        e.factory.kind().name()
+                    ))),
                 };
+                record_uses(
+                    &mut uses,
+                    &mut ctx,
+                    entry,
+                    &leaf.file,
+                    leaf.span,
+                    &leaf.param_spans,
+                );
                 result.map_err(|err| {
                     (
-                        locate(&err),
+                        locate(&err, leaf.span, &leaf.param_spans),
                         format!("cannot build `{entry}`: {}", err.message),
                     )
                 })
             }
             LeafPlanKind::Compare { key, op, value } => {
                 let v = value_of(value);
+                uses.push(LocatedUse {
+                    key: KeyUse {
+                        name: key.clone(),
+                        ty: v.value_type(),
+                        access: KeyAccess::Read,
+                        param: None,
+                    },
+                    node: format!("Condition(key: {key:?})"),
+                    file: leaf.file.clone(),
+                    span: leaf.span,
+                });
                 declare(&mut blackboard, key, &v)
                     .map(|k| LeafNode::Compare {
                         key: k,
@@ -109,6 +247,17 @@ pub fn build_tree(
             }),
             LeafPlanKind::Set { key, value } => {
                 let v = value_of(value);
+                uses.push(LocatedUse {
+                    key: KeyUse {
+                        name: key.clone(),
+                        ty: v.value_type(),
+                        access: KeyAccess::Write,
+                        param: None,
+                    },
+                    node: format!("Set({key:?})"),
+                    file: leaf.file.clone(),
+                    span: leaf.span,
+                });
                 declare(&mut blackboard, key, &v)
                     .map(|k| LeafNode::Set { key: k, value: v })
                     .map_err(|m| (leaf.span, m))
@@ -121,23 +270,25 @@ pub fn build_tree(
     }
     let mut monitors = Vec::new();
     for m in &tree.monitors {
-        let Ok(e) = registry.lookup(&m.entry) else {
+        let Some(Factory::Monitor(f)) = registry.lookup(&m.entry).ok().map(|e| &e.factory) else {
             diags.error(
                 &m.file,
                 m.span,
-                format!("`{}` is no longer registered", m.entry),
+                format!("`{}` is not a registered monitor", m.entry),
             );
             continue;
         };
-        let Factory::Monitor(f) = &e.factory else {
-            continue;
-        };
-        let mut ctx = BuildContext {
-            backend,
-            blackboard: &mut blackboard,
-            base_dir,
-        };
-        match f(&m.config, &mut ctx) {
+        let mut ctx = BuildContext::new(backend, &mut blackboard, base_dir, &streams);
+        let built = f(&m.config, &mut ctx);
+        record_uses(
+            &mut uses,
+            &mut ctx,
+            &m.entry,
+            &m.file,
+            m.span,
+            &m.param_spans,
+        );
+        match built {
             Ok(monitor) => {
                 let period = monitor.period();
                 if !(period.is_finite() && period > 0.0) {
@@ -159,28 +310,60 @@ pub fn build_tree(
                     source,
                 });
             }
-            Err(err) => {
-                let span = err
-                    .param
-                    .as_ref()
-                    .and_then(|p| m.param_spans.iter().find(|(n, _)| n == p).map(|(_, s)| *s))
-                    .unwrap_or(m.span);
-                diags.error(
-                    &m.file,
-                    span,
-                    format!("cannot build monitor `{}`: {}", m.entry, err.message),
-                );
-            }
+            Err(err) => diags.error(
+                &m.file,
+                locate(&err, m.span, &m.param_spans),
+                format!("cannot build monitor `{}`: {}", m.entry, err.message),
+            ),
         }
     }
+    check_reads(&uses, &mut diags);
     if !diags.is_empty() {
         return Err(diags);
     }
     Ok(BuiltTree {
         engine: Engine::new(&tree.root, leaves),
         monitors,
+        sensors,
         blackboard,
     })
+}
+
+/// Every key some node reads must be written by another node or set by the tree: a condition
+/// waiting on a key nothing writes would wait forever, and a skill reading a missing pose would fail
+/// only once the arm is moving.
+fn check_reads(uses: &[LocatedUse], diags: &mut Diagnostics) {
+    let written: Vec<&str> = uses
+        .iter()
+        .filter(|u| u.key.access == KeyAccess::Write)
+        .map(|u| u.key.name.as_str())
+        .collect();
+    for u in uses.iter().filter(|u| u.key.access == KeyAccess::Read) {
+        if written.contains(&u.key.name.as_str()) {
+            continue;
+        }
+        let hint = crate::diag::did_you_mean(&u.key.name, written.iter().copied()).or_else(|| {
+            Some(if written.is_empty() {
+                "no node of this tree writes any key; write this one with a node that stores it, or `Set(…)` it".to_string()
+            } else {
+                format!("the keys written in this tree are: {}", {
+                    let mut w = written.clone();
+                    w.sort_unstable();
+                    w.dedup();
+                    w.join(", ")
+                })
+            })
+        });
+        diags.error_help(
+            &u.file,
+            u.span,
+            format!(
+                "`{}` reads blackboard key `{}`, which nothing in this tree writes or sets",
+                u.node, u.key.name
+            ),
+            hint,
+        );
+    }
 }
 
 fn declare(bb: &mut Blackboard, key: &str, v: &Value) -> Result<sous_api::KeyId, String> {

@@ -2,9 +2,10 @@
 
 use serde::Deserialize;
 use sous_api::{
-    BuildContext, BuildError, Condition, EventKind, Factory, NodeError, NodeKind, NodeSpec,
-    Package, ParamSpec, ParamType, RegisterError, Registrar, TickContext,
+    BuildContext, BuildError, Condition, EventKind, NodeError, Package, RegisterError, Registrar,
+    TickContext,
 };
+use sous_derive::NodeParams;
 
 /// The `sous.core` package: conditions on the event log.
 #[derive(Debug, Clone, Copy, Default)]
@@ -20,30 +21,27 @@ impl Package for CorePackage {
     }
 
     fn register(&self, r: &mut dyn Registrar) -> Result<(), RegisterError> {
-        r.register(
-            NodeSpec {
-                name: "core.event".into(),
-                kind: NodeKind::Condition,
-                summary: "True once an event of the given kind was posted since the enclosing Until, Repeat or Retry iteration began (or since the run began).".into(),
-                params: vec![ParamSpec::required("is", ParamType::Event, "The event kind, as monitors post it (`hit_board`, `contact_z`).")],
-            },
-            Factory::Condition(Box::new(build_event)),
+        r.condition(
+            "core.event",
+            "True once an event of the given kind was posted since the enclosing Until, Repeat or Retry iteration began (or since the run began).",
+            build_event,
         )
     }
 }
 
-#[derive(Deserialize)]
+/// The parameters of `core.event`.
+#[derive(Debug, Deserialize, NodeParams)]
 #[serde(deny_unknown_fields)]
-struct EventConfig {
+struct EventParams {
+    /// The event kind, as monitors post it (`hit_board`, `contact_z`).
+    #[param(event, example = "hit_board")]
     is: String,
 }
 
-fn build_event(config: &str, ctx: &mut BuildContext<'_>) -> Result<Box<dyn Condition>, BuildError> {
-    let c: EventConfig =
-        ron::from_str(config).map_err(|e| BuildError::new(format!("bad parameters: {e}")))?;
-    Ok(Box::new(EventSeen {
-        kind: ctx.blackboard.event_kind(&c.is),
-    }))
+fn build_event(p: EventParams, ctx: &mut BuildContext<'_>) -> Result<EventSeen, BuildError> {
+    Ok(EventSeen {
+        kind: ctx.event(&p.is),
+    })
 }
 
 /// `core.event`: an event of a kind since the current scope began.

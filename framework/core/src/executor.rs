@@ -132,6 +132,8 @@ pub struct Executor<'o, B: Backend> {
     obs: Observation,
     commands: ArmCommands,
     next_update: Vec<f64>,
+    /// When each sensor's next frame is due, and how many it has published.
+    next_sample: Vec<(f64, u64)>,
     events_seen: usize,
     report: RunReport,
     recorder: Option<Recorder>,
@@ -166,6 +168,7 @@ impl<'o, B: Backend> Executor<'o, B> {
         let info = backend.info().clone();
         let t_start = backend.now();
         let next_update = tree.monitors.iter().map(|_| t_start).collect();
+        let next_sample = tree.sensors.iter().map(|_| (t_start, 0)).collect();
         Ok(Executor {
             envelope: Envelope::new(options.safety.clone(), &info),
             report: RunReport {
@@ -188,6 +191,7 @@ impl<'o, B: Backend> Executor<'o, B> {
             obs,
             commands: ArmCommands::new(holds),
             next_update,
+            next_sample,
             events_seen: 0,
             recorder: None,
             observer: None,
@@ -197,7 +201,11 @@ impl<'o, B: Backend> Executor<'o, B> {
     }
 
     /// Records the run into an MCAP file.
-    pub fn with_recorder(mut self, recorder: Recorder) -> Self {
+    pub fn with_recorder(mut self, mut recorder: Recorder) -> Self {
+        let streams: Vec<_> = self.tree.sensors.iter().map(|s| s.stream.clone()).collect();
+        if let Err(e) = recorder.add_streams(&streams) {
+            self.report.recording_error = Some(e.to_string());
+        }
         self.recorder = Some(recorder);
         self
     }
@@ -264,6 +272,9 @@ impl<'o, B: Backend> Executor<'o, B> {
             }
         }
         if let Err(reason) = self.envelope.check_observation(&self.obs, t) {
+            return Some(self.stop(t, reason, true));
+        }
+        if let Err(reason) = self.sample_sensors(t) {
             return Some(self.stop(t, reason, true));
         }
         if let Err(reason) = self.update_monitors(t) {
@@ -335,6 +346,50 @@ impl<'o, B: Backend> Executor<'o, B> {
             self.report.recording_error = Some(e.to_string());
         }
         (self.report, self.backend)
+    }
+
+    /// Publishes a frame of every sensor whose period has elapsed into this cycle's observation.
+    fn sample_sensors(&mut self, t: f64) -> Result<(), String> {
+        let n = self.tree.sensors.len();
+        if self.obs.streams.len() != n {
+            self.obs
+                .streams
+                .resize_with(n, sous_api::StreamBlock::default);
+        }
+        for (i, (slot, (next, count))) in self
+            .tree
+            .sensors
+            .iter_mut()
+            .zip(self.next_sample.iter_mut())
+            .enumerate()
+        {
+            let channels = slot.stream.channels.len();
+            let mut block = std::mem::take(&mut self.obs.streams[i]);
+            block.channels = channels;
+            block.samples.clear();
+            block.first_frame = *count;
+            if t + 1e-9 >= *next {
+                block.samples.resize(channels, 0.0);
+                let sampled = slot.sensor.sample(&self.obs, &mut block.samples);
+                if let Err(e) = sampled {
+                    self.obs.streams[i] = block;
+                    return Err(format!("sensor `{}` failed: {e}", slot.name));
+                }
+                if let Some(bad) = block.samples.iter().position(|v| !v.is_finite()) {
+                    let reason = format!(
+                        "sensor `{}` published a non-finite value on channel `{}`",
+                        slot.name, slot.stream.channels[bad]
+                    );
+                    self.obs.streams[i] = block;
+                    return Err(reason);
+                }
+                block.t = t;
+                *count += 1;
+                *next += 1.0 / slot.stream.rate;
+            }
+            self.obs.streams[i] = block;
+        }
+        Ok(())
     }
 
     fn update_monitors(&mut self, t: f64) -> Result<(), String> {

@@ -11,15 +11,19 @@
     reason = "loading a library and calling its C ABI; every unsafe block states its invariant"
 )]
 
-use crate::registry::{Origin, PackageInfo, Registry};
+use crate::registry::{Origin, Registry};
 use sous_api::{
-    BuildContext, BuildError, Condition, EventKind, Factory, Monitor, MonitorContext, NodeError,
-    NodeKind, NodeSpec, Observation, ParamSpec, RegisterError, Skill, Status, TickContext,
+    ArmCommands, Blackboard, BuildContext, BuildError, Condition, EventKind, Factory, KeyAccess,
+    KeyId, Monitor, MonitorContext, NodeError, NodeKind, NodeSpec, Observation, Package, ParamSpec,
+    RegisterError, Registrar, Sensor, Skill, Status, StreamInfo, TickContext,
 };
+use sous_plugin_sdk::codec::{self, Record};
 use sous_plugin_sdk::{
-    ABI_MAGIC, ABI_MAJOR, ABI_MINOR, ArmsFn, CallFn, ENTRY_SYMBOL, EntryFn, KIND_CONDITION,
-    KIND_MONITOR, KIND_SKILL, MAX_ARMS, NodeTable, PluginTable, RC_OK, RC_PANIC, STATUS_RUNNING,
-    STATUS_SUCCESS, TickInput, TickOutput, command_from_pod, command_to_pod, fill_arm_pod,
+    ABI_MAGIC, ABI_MAJOR, ABI_MINOR, CreateContext, ENTRY_SYMBOL, EntryFn, InstanceInfo,
+    KIND_CONDITION, KIND_MONITOR, KIND_SENSOR, KIND_SKILL, MAX_ARMS, NodeTable, OP_CHECK, OP_HALT,
+    OP_OBSERVE, OP_SAMPLE, OP_START, OP_TICK, OP_UPDATE, PluginTable, RC_OK, RC_PANIC,
+    STATUS_RUNNING, STATUS_SUCCESS, StreamPod, TickInput, TickOutput, command_from_pod,
+    command_to_pod, fill_arm_pod,
 };
 use std::ffi::{CStr, c_char, c_void};
 use std::path::{Path, PathBuf};
@@ -69,6 +73,16 @@ pub enum PluginError {
         /// What is wrong.
         reason: String,
     },
+    /// The plugin's package is not the one a tree asked for.
+    #[error("{}: this library holds package `{found}`, not `{expected}`", path.display())]
+    WrongPackage {
+        /// The file.
+        path: PathBuf,
+        /// The package asked for.
+        expected: String,
+        /// The package the library declares.
+        found: String,
+    },
     /// A node kind could not be registered (a duplicate name).
     #[error("{}: {source}", path.display())]
     Register {
@@ -98,8 +112,71 @@ fn cstr(p: *const c_char) -> Option<String> {
     Some(unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned())
 }
 
-/// Loads a plugin library and registers its node kinds.
+/// Loads a plugin library and registers its package, all of its node kinds or none.
 pub fn load_plugin(path: &Path, registry: &mut Registry) -> Result<LoadedPlugin, PluginError> {
+    load_plugin_as(path, None, registry)
+}
+
+/// Loads a plugin library that must hold package `expected` (when given) and registers it.
+pub fn load_plugin_as(
+    path: &Path,
+    expected: Option<&str>,
+    registry: &mut Registry,
+) -> Result<LoadedPlugin, PluginError> {
+    let package = open_plugin(path)?;
+    if let Some(expected) = expected
+        && package.id != expected
+    {
+        return Err(PluginError::WrongPackage {
+            path: path.to_path_buf(),
+            expected: expected.to_string(),
+            found: package.id,
+        });
+    }
+    let origin = Origin::Plugin {
+        package: package.id.clone(),
+        path: path.to_path_buf(),
+    };
+    registry
+        .add_package(&package, origin)
+        .map_err(|source| PluginError::Register {
+            path: path.to_path_buf(),
+            source,
+        })?;
+    Ok(LoadedPlugin {
+        name: package.id.clone(),
+        version: package.version.clone(),
+        nodes: package.nodes.iter().map(|(s, _)| s.name.clone()).collect(),
+    })
+}
+
+/// A plugin's package as the host sees it: its node kinds, each created through the library.
+struct PluginPackage {
+    id: String,
+    version: String,
+    table: TableRef,
+    nodes: Vec<(NodeSpec, u32)>,
+}
+
+impl Package for PluginPackage {
+    fn id(&self) -> &str {
+        &self.id
+    }
+
+    fn version(&self) -> &str {
+        &self.version
+    }
+
+    fn register(&self, registrar: &mut dyn Registrar) -> Result<(), RegisterError> {
+        for (spec, index) in &self.nodes {
+            registrar.register(spec.clone(), factory_for(spec, self.table, *index))?;
+        }
+        Ok(())
+    }
+}
+
+/// Opens a library and reads its tables, refusing it before any other call when its ABI differs.
+fn open_plugin(path: &Path) -> Result<PluginPackage, PluginError> {
     let path_buf = path.to_path_buf();
     if let Err(e) = std::fs::metadata(path) {
         return Err(PluginError::Missing {
@@ -108,8 +185,8 @@ pub fn load_plugin(path: &Path, registry: &mut Registry) -> Result<LoadedPlugin,
         });
     }
     // SAFETY: loading a library runs its initialisers; a sous plugin is trusted code the user named on
-    // the command line, as with any native plugin system. The library is never unloaded (leaked below),
-    // so no pointer into it can dangle.
+    // the command line or in a tree's `requires`, as with any native plugin system. The library is
+    // never unloaded (leaked below), so no pointer into it can dangle.
     let lib = unsafe { libloading::Library::new(path) }.map_err(|e| PluginError::NotALibrary {
         path: path_buf.clone(),
         reason: e.to_string(),
@@ -126,7 +203,7 @@ pub fn load_plugin(path: &Path, registry: &mut Registry) -> Result<LoadedPlugin,
     if table_ptr.is_null() {
         return Err(PluginError::Malformed {
             path: path_buf,
-            reason: "the entry function returned no table".into(),
+            reason: "the entry function returned no table (it panicked while building it)".into(),
         });
     }
     // Read the fixed header first: magic and versions decide whether the rest may be read at all.
@@ -165,15 +242,21 @@ pub fn load_plugin(path: &Path, registry: &mut Registry) -> Result<LoadedPlugin,
     }
     // SAFETY: magic, major version and size match, so the table has this layout and lives forever.
     let table: &'static PluginTable = unsafe { &*table_ptr };
-    let name = cstr(table.name).unwrap_or_default();
+    if let Some(reason) = cstr(table.load_error) {
+        return Err(PluginError::Malformed {
+            path: path_buf,
+            reason,
+        });
+    }
+    let id = cstr(table.name).unwrap_or_default();
     let version = cstr(table.version).unwrap_or_default();
-    if name.is_empty() {
+    if id.is_empty() {
         return Err(PluginError::Malformed {
             path: path_buf,
             reason: "the plugin has no name".into(),
         });
     }
-    let nodes: Vec<&'static NodeTable> = if table.node_count == 0 || table.nodes.is_null() {
+    let node_tables: Vec<&'static NodeTable> = if table.node_count == 0 || table.nodes.is_null() {
         Vec::new()
     } else {
         // A plugin of a later minor version has larger node tables: the array's stride is the size
@@ -199,23 +282,14 @@ pub fn load_plugin(path: &Path, registry: &mut Registry) -> Result<LoadedPlugin,
             .map(|k| unsafe { &*base.add(k * stride).cast::<NodeTable>() })
             .collect()
     };
-    let origin = Origin::Plugin {
-        package: name.clone(),
-        path: path_buf.clone(),
-    };
-    let mut specs = Vec::new();
-    for node in nodes {
-        if (node.struct_size as usize) < std::mem::size_of::<NodeTable>() {
-            return Err(PluginError::AbiMismatch {
-                path: path_buf,
-                reason: format!("a node table is {} bytes", node.struct_size),
-            });
-        }
+    let mut nodes = Vec::with_capacity(node_tables.len());
+    for (index, node) in node_tables.into_iter().enumerate() {
         let node_name = cstr(node.name).unwrap_or_default();
         let kind = match node.kind {
             KIND_SKILL => NodeKind::Skill,
             KIND_CONDITION => NodeKind::Condition,
             KIND_MONITOR => NodeKind::Monitor,
+            KIND_SENSOR => NodeKind::Sensor,
             k => {
                 return Err(PluginError::Malformed {
                     path: path_buf,
@@ -230,44 +304,24 @@ pub fn load_plugin(path: &Path, registry: &mut Registry) -> Result<LoadedPlugin,
                 reason: format!("node `{node_name}` has an unreadable parameter schema: {e}"),
             })?;
         let spec = NodeSpec {
-            name: node_name.clone(),
+            name: node_name,
             kind,
             summary: cstr(node.summary).unwrap_or_default(),
             params,
         };
-        specs.push((spec, node));
+        nodes.push((spec, index as u32));
     }
-    let mut registered = Vec::new();
-    registry
-        .add_package_info(PackageInfo {
-            id: name.clone(),
-            version: version.clone(),
-            origin: origin.clone(),
-        })
-        .map_err(|source| PluginError::Register {
-            path: path_buf.clone(),
-            source,
-        })?;
-    for (spec, node) in specs {
-        let factory = factory_for(spec.kind, node, spec.name.clone());
-        registered.push(spec.name.clone());
-        registry
-            .insert(spec, factory, origin.clone())
-            .map_err(|source| PluginError::Register {
-                path: path_buf.clone(),
-                source,
-            })?;
-    }
-    Ok(LoadedPlugin {
-        name,
+    Ok(PluginPackage {
+        id,
         version,
-        nodes: registered,
+        table: TableRef(table),
+        nodes,
     })
 }
 
-/// A node table of a loaded library.
+/// The function table of a loaded library.
 #[derive(Clone, Copy)]
-struct TableRef(&'static NodeTable);
+struct TableRef(&'static PluginTable);
 
 // SAFETY: the table is immutable static data of a library that is never unloaded: its string pointers
 // and function pointers may be read from any thread.
@@ -277,41 +331,53 @@ unsafe impl Sync for TableRef {}
 
 impl TableRef {
     /// The table. A method, so that closures capture the whole `Send` wrapper, not its field.
-    fn get(self) -> &'static NodeTable {
+    fn get(self) -> &'static PluginTable {
         self.0
     }
 }
 
-fn factory_for(kind: NodeKind, table: &'static NodeTable, name: String) -> Factory {
-    let table = TableRef(table);
-    match kind {
+fn factory_for(spec: &NodeSpec, table: TableRef, index: u32) -> Factory {
+    let name = spec.name.clone();
+    match spec.kind {
         NodeKind::Skill => Factory::Skill(Box::new(move |config, ctx| {
-            let h = Handle::create(table.get(), &name, config, ctx)?;
-            let arms = h.arms();
+            let (h, info) = Handle::create(table.get(), index, &name, config, ctx)?;
+            let arms = info.arms.iter().map(|&a| a as usize).collect();
             Ok(Box::new(PluginSkill { h, arms }))
         })),
         NodeKind::Condition => Factory::Condition(Box::new(move |config, ctx| {
-            Ok(Box::new(PluginCondition {
-                h: Handle::create(table.get(), &name, config, ctx)?,
-            }))
+            let (h, _) = Handle::create(table.get(), index, &name, config, ctx)?;
+            Ok(Box::new(PluginCondition { h }))
         })),
         NodeKind::Monitor => Factory::Monitor(Box::new(move |config, ctx| {
-            let h = Handle::create(table.get(), &name, config, ctx)?;
-            // SAFETY: `inst` is a live instance of this table; `period` takes only it.
-            let period = unsafe { (table.get().period)(h.inst) };
+            let (h, info) = Handle::create(table.get(), index, &name, config, ctx)?;
+            let period = info.period.unwrap_or(f64::NAN);
             Ok(Box::new(PluginMonitor { h, period }))
+        })),
+        NodeKind::Sensor => Factory::Sensor(Box::new(move |config, ctx| {
+            let (h, info) = Handle::create(table.get(), index, &name, config, ctx)?;
+            let stream = info.stream.ok_or_else(|| {
+                BuildError::new(format!("plugin sensor `{name}` describes no stream"))
+            })?;
+            Ok(Box::new(PluginSensor { h, stream }))
         })),
     }
 }
 
 /// One plugin instance, with the buffers its calls reuse.
 struct Handle {
-    table: &'static NodeTable,
+    table: &'static PluginTable,
     inst: *mut c_void,
     name: String,
     input: Box<TickInput>,
     output: Box<TickOutput>,
-    events: Vec<(Vec<u8>, EventKind)>,
+    /// The host's key for each of the node's own key ids.
+    keys: Vec<KeyId>,
+    /// For each of the node's keys, the host blackboard's version of it the node last saw.
+    seen: Vec<u64>,
+    values: Vec<u8>,
+    streams: Vec<StreamPod>,
+    events: Vec<(String, EventKind)>,
+    frame: Vec<f64>,
     poisoned: bool,
 }
 
@@ -319,26 +385,43 @@ struct Handle {
 // executor owns each instance and calls it from one thread.
 unsafe impl Send for Handle {}
 
+/// Reads a string the plugin copies into a host buffer, growing the buffer when it was too small.
+fn read_string(mut f: impl FnMut(*mut u8, usize) -> usize) -> String {
+    let mut buf = vec![0u8; 1024];
+    let n = f(buf.as_mut_ptr(), buf.len());
+    if n > buf.len() {
+        buf = vec![0u8; n];
+        let m = f(buf.as_mut_ptr(), buf.len());
+        buf.truncate(m.min(n));
+    } else {
+        buf.truncate(n);
+    }
+    String::from_utf8_lossy(&buf).into_owned()
+}
+
 impl Handle {
     fn create(
-        table: &'static NodeTable,
+        table: &'static PluginTable,
+        index: u32,
         name: &str,
         config: &str,
         ctx: &mut BuildContext<'_>,
-    ) -> Result<Handle, BuildError> {
-        let arms: Vec<String> = ctx
-            .backend
-            .arms
-            .iter()
-            .map(|a| format!("{:?}", a.name))
-            .collect();
-        let context = format!("(arms: [{}])", arms.join(", "));
+    ) -> Result<(Handle, InstanceInfo), BuildError> {
+        let context = CreateContext {
+            backend: ctx.backend().clone(),
+            base_dir: ctx.base_dir().to_path_buf(),
+            streams: ctx.streams().to_vec(),
+        };
+        let context = ron::to_string(&context).map_err(|e| {
+            BuildError::new(format!("cannot describe the backend to a plugin: {e}"))
+        })?;
         let mut inst: *mut c_void = std::ptr::null_mut();
-        let mut err = vec![0u8; 1024];
+        let mut err = vec![0u8; 4096];
         let mut err_len = 0usize;
         // SAFETY: all pointers are to live local buffers of the stated lengths.
         let rc = unsafe {
             (table.create)(
+                index,
                 config.as_ptr(),
                 config.len(),
                 context.as_ptr(),
@@ -351,28 +434,61 @@ impl Handle {
         };
         if rc != RC_OK || inst.is_null() {
             err.truncate(err_len.min(err.len()));
-            return Err(BuildError::new(format!(
-                "plugin node `{name}` refused its parameters: {}",
-                String::from_utf8_lossy(&err)
-            )));
+            let text = String::from_utf8_lossy(&err).into_owned();
+            // The SDK sends the parameter at fault in front of the message, between two U+0001.
+            let (param, message) = match text
+                .strip_prefix('\u{1}')
+                .and_then(|t| t.split_once('\u{1}'))
+            {
+                Some((p, m)) => (Some(p.to_string()), m.to_string()),
+                None => (None, text),
+            };
+            return Err(BuildError {
+                message: format!("plugin node `{name}`: {message}"),
+                param,
+            });
         }
-        Ok(Handle {
+        let mut h = Handle {
             table,
             inst,
             name: name.to_string(),
             input: Box::default(),
             output: Box::default(),
+            keys: Vec::new(),
+            seen: Vec::new(),
+            values: Vec::new(),
+            streams: Vec::new(),
             events: Vec::new(),
+            frame: Vec::new(),
             poisoned: false,
-        })
-    }
-
-    fn arms(&self) -> Vec<usize> {
-        let mut buf = [0u32; MAX_ARMS];
-        let f: ArmsFn = self.table.arms;
-        // SAFETY: `inst` is live; `buf` has MAX_ARMS writable slots.
-        let n = unsafe { f(self.inst, buf.as_mut_ptr(), buf.len()) };
-        buf[..n.min(MAX_ARMS)].iter().map(|a| *a as usize).collect()
+        };
+        // SAFETY: `inst` is a live instance of this table; the closure passes a writable buffer.
+        let text = read_string(|buf, cap| unsafe { (table.describe)(inst, buf, cap) });
+        let info: InstanceInfo = ron::from_str(&text).map_err(|e| {
+            BuildError::new(format!("plugin node `{name}` describes itself badly: {e}"))
+        })?;
+        // The node's keys become keys of the host's blackboard, declared as the node uses them, so
+        // that the tree's checks see a plugin's reads and writes like a built-in node's.
+        for (key_name, ty) in &info.keys {
+            let uses: Vec<_> = info.uses.iter().filter(|u| &u.name == key_name).collect();
+            let mut id = None;
+            for u in &uses {
+                let declared = match (&u.param, u.access) {
+                    (Some(p), KeyAccess::Read) => ctx.reads(p, key_name, *ty),
+                    (Some(p), KeyAccess::ReadIfSet) => ctx.reads_if_set(p, key_name, *ty),
+                    (Some(p), KeyAccess::Write) => ctx.writes(p, key_name, *ty),
+                    (None, access) => ctx.uses(key_name, *ty, access),
+                }?;
+                id = Some(declared);
+            }
+            let id = match id {
+                Some(id) => id,
+                None => ctx.uses(key_name, *ty, KeyAccess::Write)?,
+            };
+            h.keys.push(id);
+            h.seen.push(0);
+        }
+        Ok((h, info))
     }
 
     fn load(
@@ -381,7 +497,8 @@ impl Handle {
         dt: f64,
         scope: f64,
         obs: &Observation,
-        commands: Option<&sous_api::ArmCommands>,
+        commands: Option<&ArmCommands>,
+        blackboard: Option<&Blackboard>,
     ) {
         let i = &mut self.input;
         i.t = t;
@@ -400,30 +517,54 @@ impl Handle {
         i.audio = obs.audio.samples.as_ptr();
         i.audio_len = obs.audio.samples.len();
         i.audio_first_frame = obs.audio.first_frame;
+        self.streams.clear();
+        self.streams.extend(obs.streams.iter().map(|b| StreamPod {
+            first_frame: b.first_frame,
+            t: b.t,
+            channels: b.channels as u32,
+            samples: b.samples.as_ptr(),
+            len: b.samples.len(),
+        }));
+        i.streams = self.streams.as_ptr();
+        i.stream_count = self.streams.len();
+        self.values.clear();
+        if let Some(bb) = blackboard {
+            for (local, (&key, seen)) in self.keys.iter().zip(self.seen.iter_mut()).enumerate() {
+                let version = bb.version(key);
+                if version != *seen
+                    && let Some(v) = bb.get(key)
+                {
+                    codec::put_value_record(&mut self.values, local as u32, v);
+                    *seen = version;
+                }
+            }
+        }
+        i.values = self.values.as_ptr();
+        i.values_len = self.values.len();
         *self.output = TickOutput::default();
     }
 
-    /// Calls one entry point; a panic poisons the instance and becomes an error.
-    fn call(&mut self, f: CallFn) -> Result<(), NodeError> {
+    /// Calls one operation; a panic poisons the instance and becomes an error.
+    fn call(&mut self, op: u32) -> Result<(), NodeError> {
         if self.poisoned {
             return Err(NodeError::new(format!(
                 "plugin node `{}` is disabled after a panic",
                 self.name
             )));
         }
-        // SAFETY: `inst` is live; input and output are this handle's own boxed buffers; the audio
-        // pointer in `input` points into the observation, which outlives the call.
-        let rc = unsafe { f(self.inst, &*self.input, &mut *self.output) };
+        // SAFETY: `inst` is live; input and output are this handle's own boxed buffers; the audio,
+        // stream and value pointers in `input` point into buffers that outlive the call.
+        let rc = unsafe { (self.table.call)(self.inst, op, &*self.input, &mut *self.output) };
         self.input.audio = std::ptr::null();
         self.input.audio_len = 0;
+        self.input.streams = std::ptr::null();
+        self.input.stream_count = 0;
         if rc == RC_OK {
             return Ok(());
         }
-        let mut buf = vec![0u8; 1024];
-        // SAFETY: `inst` is live; `buf` is writable for its length.
-        let n = unsafe { (self.table.last_error)(self.inst, buf.as_mut_ptr(), buf.len()) };
-        buf.truncate(n.min(buf.len()));
-        let msg = String::from_utf8_lossy(&buf).into_owned();
+        let (table, inst) = (self.table, self.inst);
+        // SAFETY: `inst` is live; the closure passes a writable buffer.
+        let msg = read_string(|buf, cap| unsafe { (table.last_error)(inst, buf, cap) });
         if rc == RC_PANIC {
             self.poisoned = true;
             return Err(NodeError::new(format!("plugin node `{}` {msg}", self.name)));
@@ -434,13 +575,13 @@ impl Handle {
         )))
     }
 
-    /// Applies the commands and events a call returned.
+    /// Applies the commands, blackboard writes, events and frame a call returned.
     fn apply(
         &mut self,
-        blackboard: &mut sous_api::Blackboard,
-        commands: Option<&mut sous_api::ArmCommands>,
+        mut blackboard: Option<&mut Blackboard>,
+        commands: Option<&mut ArmCommands>,
         source: u32,
-    ) {
+    ) -> Result<(), NodeError> {
         if let Some(cmds) = commands {
             for arm in 0..MAX_ARMS {
                 if self.output.command_mask & (1 << arm) != 0 {
@@ -449,19 +590,48 @@ impl Handle {
                 }
             }
         }
-        let count = (self.output.event_count as usize).min(self.output.events.len());
-        for e in &self.output.events[..count] {
-            let name = &e.name[..(e.name_len as usize).min(e.name.len())];
-            let kind = match self.events.iter().find(|(n, _)| n == name) {
-                Some((_, k)) => *k,
-                None => {
-                    let k = blackboard.event_kind(&String::from_utf8_lossy(name));
-                    self.events.push((name.to_vec(), k));
-                    k
-                }
-            };
-            blackboard.post_event(kind, e.t, source);
+        if self.output.records.is_null() || self.output.records_len == 0 {
+            return Ok(());
         }
+        // SAFETY: the plugin keeps `records_len` bytes at `records` valid until the next call on this
+        // instance; they are decoded before anything else calls it.
+        let bytes =
+            unsafe { std::slice::from_raw_parts(self.output.records, self.output.records_len) };
+        let bad = |e: String| NodeError::new(format!("plugin node `{}`: {e}", self.name));
+        let mut reader = codec::Reader::new(bytes);
+        while let Some(record) = reader.next_record().map_err(|e| bad(e.to_string()))? {
+            match record {
+                Record::Value { key, value } => {
+                    let Some(bb) = blackboard.as_deref_mut() else {
+                        return Err(bad("wrote the blackboard where it cannot".into()));
+                    };
+                    let Some(&host) = self.keys.get(key as usize) else {
+                        return Err(bad(format!(
+                            "wrote key number {key}, which it did not declare while it was built"
+                        )));
+                    };
+                    bb.set(host, value).map_err(|e| bad(e.to_string()))?;
+                    // The node knows what it wrote: do not send it back.
+                    self.seen[key as usize] = bb.version(host);
+                }
+                Record::Event { name, t } => {
+                    let Some(bb) = blackboard.as_deref_mut() else {
+                        return Err(bad("posted an event where it cannot".into()));
+                    };
+                    let kind = match self.events.iter().find(|(n, _)| *n == name) {
+                        Some((_, k)) => *k,
+                        None => {
+                            let k = bb.event_kind(&name);
+                            self.events.push((name, k));
+                            k
+                        }
+                    };
+                    bb.post_event(kind, t, source);
+                }
+                Record::Frame(frame) => self.frame = frame,
+            }
+        }
+        Ok(())
     }
 }
 
@@ -486,30 +656,34 @@ struct PluginSkill {
 }
 
 impl PluginSkill {
-    fn run(&mut self, f: CallFn, ctx: &mut TickContext<'_>) -> Result<Status, NodeError> {
+    fn run(&mut self, op: u32, ctx: &mut TickContext<'_>) -> Result<Status, NodeError> {
+        self.h.load(
+            ctx.t,
+            ctx.dt,
+            ctx.scope_start,
+            ctx.obs,
+            Some(ctx.commands),
+            Some(ctx.blackboard),
+        );
+        self.h.call(op)?;
         self.h
-            .load(ctx.t, ctx.dt, ctx.scope_start, ctx.obs, Some(ctx.commands));
-        self.h.call(f)?;
-        self.h.apply(ctx.blackboard, Some(ctx.commands), u32::MAX);
+            .apply(Some(ctx.blackboard), Some(ctx.commands), u32::MAX)?;
         Ok(status_of(self.h.output.status))
     }
 }
 
 impl Skill for PluginSkill {
     fn start(&mut self, ctx: &mut TickContext<'_>) -> Result<(), NodeError> {
-        let f = self.h.table.start;
-        self.run(f, ctx).map(|_| ())
+        self.run(OP_START, ctx).map(|_| ())
     }
 
     fn tick(&mut self, ctx: &mut TickContext<'_>) -> Result<Status, NodeError> {
-        let f = self.h.table.tick;
-        self.run(f, ctx)
+        self.run(OP_TICK, ctx)
     }
 
     fn halt(&mut self, ctx: &mut TickContext<'_>) {
         // The executor holds the arms still whatever the plugin does in halt.
-        let f = self.h.table.halt;
-        let _ = self.run(f, ctx);
+        let _ = self.run(OP_HALT, ctx);
     }
 
     fn arms(&self) -> &[usize] {
@@ -521,23 +695,29 @@ struct PluginCondition {
     h: Handle,
 }
 
+impl PluginCondition {
+    fn run(&mut self, op: u32, ctx: &mut TickContext<'_>) -> Result<bool, NodeError> {
+        self.h.load(
+            ctx.t,
+            ctx.dt,
+            ctx.scope_start,
+            ctx.obs,
+            Some(ctx.commands),
+            Some(ctx.blackboard),
+        );
+        self.h.call(op)?;
+        self.h.apply(Some(ctx.blackboard), None, u32::MAX)?;
+        Ok(self.h.output.status == STATUS_SUCCESS)
+    }
+}
+
 impl Condition for PluginCondition {
     fn start(&mut self, ctx: &mut TickContext<'_>) -> Result<(), NodeError> {
-        self.h
-            .load(ctx.t, ctx.dt, ctx.scope_start, ctx.obs, Some(ctx.commands));
-        let f = self.h.table.start;
-        self.h.call(f)?;
-        self.h.apply(ctx.blackboard, None, u32::MAX);
-        Ok(())
+        self.run(OP_START, ctx).map(|_| ())
     }
 
     fn check(&mut self, ctx: &mut TickContext<'_>) -> Result<bool, NodeError> {
-        self.h
-            .load(ctx.t, ctx.dt, ctx.scope_start, ctx.obs, Some(ctx.commands));
-        let f = self.h.table.tick;
-        self.h.call(f)?;
-        self.h.apply(ctx.blackboard, None, u32::MAX);
-        Ok(self.h.output.status == STATUS_SUCCESS)
+        self.run(OP_CHECK, ctx)
     }
 }
 
@@ -552,16 +732,55 @@ impl Monitor for PluginMonitor {
     }
 
     fn observe(&mut self, obs: &Observation) -> Result<(), NodeError> {
-        self.h.load(obs.t, 0.0, obs.t, obs, None);
-        let f = self.h.table.observe;
-        self.h.call(f)
+        self.h.load(obs.t, 0.0, obs.t, obs, None, None);
+        self.h.call(OP_OBSERVE)?;
+        self.h.apply(None, None, u32::MAX)
     }
 
     fn update(&mut self, ctx: &mut MonitorContext<'_>) -> Result<(), NodeError> {
-        self.h.load(ctx.t, 0.0, ctx.t, ctx.obs, None);
-        let f = self.h.table.update;
-        self.h.call(f)?;
-        self.h.apply(ctx.blackboard, None, ctx.source);
+        self.h
+            .load(ctx.t, 0.0, ctx.t, ctx.obs, None, Some(ctx.blackboard));
+        self.h.call(OP_UPDATE)?;
+        self.h.apply(Some(ctx.blackboard), None, ctx.source)
+    }
+}
+
+struct PluginSensor {
+    h: Handle,
+    stream: StreamInfo,
+}
+
+impl Sensor for PluginSensor {
+    fn stream(&self) -> StreamInfo {
+        self.stream.clone()
+    }
+
+    fn sample(&mut self, obs: &Observation, frame: &mut [f64]) -> Result<(), NodeError> {
+        self.h.load(obs.t, 0.0, obs.t, obs, None, None);
+        self.h.call(OP_SAMPLE)?;
+        self.h.apply(None, None, u32::MAX)?;
+        if self.h.frame.len() != frame.len() {
+            return Err(NodeError::new(format!(
+                "plugin sensor `{}` sent a frame of {} values for {} channels",
+                self.h.name,
+                self.h.frame.len(),
+                frame.len()
+            )));
+        }
+        frame.copy_from_slice(&self.h.frame);
         Ok(())
     }
+}
+
+/// The file name of the plugin library that holds package `id` on this platform: the id with dots
+/// and dashes as underscores, with the platform's prefix and suffix (`sous.example` →
+/// `libsous_example.so` on Linux, `sous_example.dll` on Windows). A plugin crate names its library
+/// so with `[lib] name = "sous_example"`.
+pub fn library_file_name(id: &str) -> String {
+    format!(
+        "{}{}{}",
+        std::env::consts::DLL_PREFIX,
+        id.replace(['.', '-'], "_"),
+        std::env::consts::DLL_SUFFIX
+    )
 }

@@ -18,7 +18,7 @@ use crate::executor::EventRecord;
 use crate::safety::SafetyStop;
 use serde::Serialize;
 use serde_json::json;
-use sous_api::{ArmCommand, Blackboard, KeyId, Observation, Status};
+use sous_api::{ArmCommand, Blackboard, KeyId, Observation, Status, StreamInfo};
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::BufWriter;
@@ -48,6 +48,8 @@ struct Channels {
     blackboard: u16,
     events: u16,
     safety: u16,
+    /// One channel per sensor stream of the tree, in stream order, with its channel names.
+    streams: Vec<(u16, Vec<String>)>,
 }
 
 /// Writes a run to MCAP.
@@ -98,6 +100,7 @@ impl Recorder {
             blackboard: channel("/sous/blackboard", OBJECT_SCHEMA)?,
             events: channel("/sous/events", OBJECT_SCHEMA)?,
             safety: channel("/sous/safety", OBJECT_SCHEMA)?,
+            streams: Vec::new(),
         };
         Ok(Recorder {
             writer,
@@ -108,6 +111,35 @@ impl Recorder {
             last_t: 0.0,
             failed: None,
         })
+    }
+
+    /// Adds a channel for each sensor stream (`/sous/stream/NAME`), recorded like the built-in
+    /// streams whenever a frame is published.
+    pub fn add_streams(&mut self, streams: &[StreamInfo]) -> Result<(), RecordError> {
+        for s in streams {
+            let topic = format!("/sous/stream/{}", s.name);
+            let schema = json!({
+                "type": "object",
+                "description": format!("sensor stream `{}` at {} Hz", s.name, s.rate),
+                "properties": {
+                    "t": {"type": "number"},
+                    "first_frame": {"type": "integer"},
+                    "channels": {"type": "array", "items": {"type": "string"}},
+                    "frames": {"type": "array", "items": {"type": "array", "items": {"type": "number"}}},
+                },
+            })
+            .to_string();
+            let id = self.writer.add_schema(
+                topic.trim_start_matches('/'),
+                "jsonschema",
+                schema.as_bytes(),
+            )?;
+            let channel = self
+                .writer
+                .add_channel(id, &topic, "json", &BTreeMap::new())?;
+            self.channels.streams.push((channel, s.channels.clone()));
+        }
+        Ok(())
     }
 
     fn write(&mut self, channel: u16, t: f64, value: &impl Serialize) {
@@ -193,6 +225,23 @@ impl Recorder {
                 "samples": obs.audio.samples,
             });
             self.write(self.channels.audio, t, &audio);
+        }
+        for (i, block) in obs.streams.iter().enumerate() {
+            let Some((channel, names)) = self.channels.streams.get(i) else {
+                break;
+            };
+            if block.samples.is_empty() || block.channels == 0 {
+                continue;
+            }
+            let frames: Vec<&[f64]> = block.samples.chunks(block.channels).collect();
+            let msg = json!({
+                "t": block.t,
+                "first_frame": block.first_frame,
+                "channels": names,
+                "frames": frames,
+            });
+            let channel = *channel;
+            self.write(channel, t, &msg);
         }
         let mut changed = std::mem::take(&mut self.changed);
         blackboard.take_changed(&mut changed);

@@ -2,10 +2,14 @@
 //!
 //! Every entry has a namespaced name (`motion.move_until_contact`), a kind, a documented parameter
 //! schema and its origin. Built-in packages and plugins register through the same [`Registrar`]
-//! trait; a second registration of a name is an error naming both origins, never a silent override.
+//! trait and the same [`Registry::add_package`]; a second registration of a name is an error naming
+//! both origins, never a silent override, and a package registers all of its entries or none.
+//!
+//! Backends register the same way: a package names the setup-file kind it opens (`SimSetup`), and
+//! [`Registry::backend_for`] finds the backend of a setup file by the name of its top-level struct.
 
 use crate::diag::did_you_mean;
-use sous_api::{Factory, NodeKind, NodeSpec, Package, RegisterError, Registrar};
+use sous_api::{BackendKind, Factory, NodeKind, NodeSpec, Package, RegisterError, Registrar};
 use std::collections::HashMap;
 use std::fmt;
 use std::path::PathBuf;
@@ -81,13 +85,63 @@ pub enum LookupError {
     Ambiguous(Vec<String>),
 }
 
-/// The registry of node kinds.
+/// A registered backend: the setup-file kind it opens.
+pub struct BackendEntry {
+    /// The top-level struct name of its setup files (`SimSetup`).
+    pub setup_kind: String,
+    /// The backend.
+    pub backend: Box<dyn BackendKind>,
+    /// Where it comes from.
+    pub origin: Origin,
+}
+
+impl fmt::Debug for BackendEntry {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("BackendEntry")
+            .field("setup_kind", &self.setup_kind)
+            .field("origin", &self.origin)
+            .finish()
+    }
+}
+
+/// The registry of node kinds and backends.
 #[derive(Debug, Default)]
 pub struct Registry {
     entries: Vec<Entry>,
     by_name: HashMap<String, usize>,
     packages: Vec<PackageInfo>,
-    registering: Option<Origin>,
+    backends: Vec<BackendEntry>,
+}
+
+/// What a package registers, held back until all of it is known to be acceptable.
+#[derive(Default)]
+struct Staging {
+    entries: Vec<(NodeSpec, Factory)>,
+    backends: Vec<(String, Box<dyn BackendKind>)>,
+}
+
+impl Registrar for Staging {
+    fn register(&mut self, spec: NodeSpec, factory: Factory) -> Result<(), RegisterError> {
+        validate_name(&spec.name)?;
+        if factory.kind() != spec.kind {
+            return Err(RegisterError::KindMismatch {
+                name: spec.name,
+                declared: spec.kind.name(),
+                built: factory.kind().name(),
+            });
+        }
+        self.entries.push((spec, factory));
+        Ok(())
+    }
+
+    fn register_backend(
+        &mut self,
+        setup_kind: &str,
+        backend: Box<dyn BackendKind>,
+    ) -> Result<(), RegisterError> {
+        self.backends.push((setup_kind.to_string(), backend));
+        Ok(())
+    }
 }
 
 impl Registry {
@@ -111,7 +165,8 @@ impl Registry {
         r
     }
 
-    /// Registers every node kind of a package, recording `origin` for each.
+    /// Registers every node kind and backend of a package, recording `origin` for each: all of them,
+    /// or, when one is refused (a bad name, a duplicate of an existing one), none.
     pub fn add_package(
         &mut self,
         package: &dyn Package,
@@ -124,10 +179,55 @@ impl Registry {
                 second: origin.to_string(),
             });
         }
-        self.registering = Some(origin.clone());
-        let result = package.register(self);
-        self.registering = None;
-        result?;
+        let mut staged = Staging::default();
+        package.register(&mut staged)?;
+        for (i, (spec, _)) in staged.entries.iter().enumerate() {
+            let first = match self.by_name.get(&spec.name) {
+                Some(&k) => Some(self.entries[k].origin.to_string()),
+                None if staged.entries[..i].iter().any(|(s, _)| s.name == spec.name) => {
+                    Some(origin.to_string())
+                }
+                None => None,
+            };
+            if let Some(first) = first {
+                return Err(RegisterError::Duplicate {
+                    name: spec.name.clone(),
+                    first,
+                    second: origin.to_string(),
+                });
+            }
+        }
+        for (i, (kind, _)) in staged.backends.iter().enumerate() {
+            let first = match self.backends.iter().find(|b| &b.setup_kind == kind) {
+                Some(b) => Some(b.origin.to_string()),
+                None if staged.backends[..i].iter().any(|(k, _)| k == kind) => {
+                    Some(origin.to_string())
+                }
+                None => None,
+            };
+            if let Some(first) = first {
+                return Err(RegisterError::Duplicate {
+                    name: format!("backend {kind}"),
+                    first,
+                    second: origin.to_string(),
+                });
+            }
+        }
+        for (spec, factory) in staged.entries {
+            self.by_name.insert(spec.name.clone(), self.entries.len());
+            self.entries.push(Entry {
+                spec,
+                factory,
+                origin: origin.clone(),
+            });
+        }
+        for (setup_kind, backend) in staged.backends {
+            self.backends.push(BackendEntry {
+                setup_kind,
+                backend,
+                origin: origin.clone(),
+            });
+        }
         self.packages.push(PackageInfo {
             id: package.id().into(),
             version: package.version().into(),
@@ -136,7 +236,7 @@ impl Registry {
         Ok(())
     }
 
-    /// Registers one entry with an explicit origin (plugins use this).
+    /// Registers one entry with an explicit origin, outside any package (tests use this).
     pub fn insert(
         &mut self,
         spec: NodeSpec,
@@ -167,17 +267,14 @@ impl Registry {
         Ok(())
     }
 
-    /// Records a package whose entries were inserted one by one (plugins).
-    pub fn add_package_info(&mut self, info: PackageInfo) -> Result<(), RegisterError> {
-        if let Some(existing) = self.packages.iter().find(|p| p.id == info.id) {
-            return Err(RegisterError::Duplicate {
-                name: info.id.clone(),
-                first: existing.origin.to_string(),
-                second: info.origin.to_string(),
-            });
-        }
-        self.packages.push(info);
-        Ok(())
+    /// Every registered backend.
+    pub fn backends(&self) -> &[BackendEntry] {
+        &self.backends
+    }
+
+    /// The backend that opens setup files of kind `setup_kind`.
+    pub fn backend(&self, setup_kind: &str) -> Option<&BackendEntry> {
+        self.backends.iter().find(|b| b.setup_kind == setup_kind)
     }
 
     /// Every entry, in registration order.
@@ -321,15 +418,6 @@ impl Registry {
     }
 }
 
-impl Registrar for Registry {
-    fn register(&mut self, spec: NodeSpec, factory: Factory) -> Result<(), RegisterError> {
-        let origin = self.registering.clone().unwrap_or(Origin::Builtin {
-            package: "unknown".into(),
-        });
-        self.insert(spec, factory, origin)
-    }
-}
-
 /// The part of a namespaced name after its last dot.
 pub fn short_name(name: &str) -> &str {
     name.rsplit('.').next().unwrap_or(name)
@@ -403,6 +491,70 @@ mod tests {
             first.contains("test.a") && second.contains("libb.so"),
             "{err}"
         );
+        assert_eq!(r.entries().len(), 1);
+    }
+
+    /// A package of condition entries with the given names.
+    struct Names(&'static str, Vec<&'static str>);
+
+    impl Package for Names {
+        fn id(&self) -> &str {
+            self.0
+        }
+        fn version(&self) -> &str {
+            "0.0.0"
+        }
+        fn register(&self, r: &mut dyn Registrar) -> Result<(), RegisterError> {
+            for n in &self.1 {
+                r.register(spec(n), factory())?;
+            }
+            Ok(())
+        }
+    }
+
+    fn builtin(id: &str) -> Origin {
+        Origin::Builtin { package: id.into() }
+    }
+
+    #[test]
+    fn a_package_registers_all_of_its_entries_or_none() {
+        let mut r = Registry::new();
+        let bad_third = Names("test.a", vec!["test.one", "test.two", "Test.Three"]);
+        assert!(matches!(
+            r.add_package(&bad_third, builtin("test.a")),
+            Err(RegisterError::BadName(_))
+        ));
+        assert!(
+            r.entries().is_empty(),
+            "nothing of the refused package stays"
+        );
+        assert!(r.packages().is_empty());
+
+        r.add_package(&Names("test.b", vec!["test.two"]), builtin("test.b"))
+            .expect("registers");
+        let clash = Names("test.c", vec!["test.one", "test.three", "test.two"]);
+        let err = r
+            .add_package(
+                &clash,
+                Origin::Plugin {
+                    package: "test.c".into(),
+                    path: "libtest_c.so".into(),
+                },
+            )
+            .expect_err("duplicate");
+        assert!(
+            err.to_string().contains("built-in package `test.b`")
+                && err.to_string().contains("libtest_c.so"),
+            "names both origins: {err}"
+        );
+        let names: Vec<&str> = r.entries().iter().map(|e| e.spec.name.as_str()).collect();
+        assert_eq!(
+            names,
+            ["test.two"],
+            "the clashing package left nothing behind"
+        );
+        let twice = Names("test.d", vec!["test.four", "test.four"]);
+        assert!(r.add_package(&twice, builtin("test.d")).is_err());
         assert_eq!(r.entries().len(), 1);
     }
 

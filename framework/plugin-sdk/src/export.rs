@@ -1,48 +1,166 @@
-//! The plugin side: turning an ordinary `impl Skill` / `impl Condition` / `impl Monitor` into C
-//! function pointers, with every panic caught.
+//! The plugin side of the boundary: a node package registered into the SDK's own registrar, and the
+//! C entry points that build and drive its nodes, with every panic caught.
 
+use crate::codec::{self, Record};
 use crate::convert::{command_from_pod, command_to_pod, observation_from_input};
 use crate::{
-    ABI_MAGIC, ABI_MAJOR, ABI_MINOR, EVENT_NAME_LEN, EventPod, KIND_CONDITION, KIND_MONITOR,
-    KIND_SKILL, MAX_ARMS, MAX_EVENTS, NodeTable, PluginTable, RC_ERROR, RC_OK, RC_PANIC,
-    STATUS_FAILURE, STATUS_RUNNING, STATUS_SUCCESS, TickInput, TickOutput,
+    ABI_MAGIC, ABI_MAJOR, ABI_MINOR, CreateContext, InstanceInfo, KIND_CONDITION, KIND_MONITOR,
+    KIND_SENSOR, KIND_SKILL, MAX_ARMS, NodeTable, OP_CHECK, OP_HALT, OP_OBSERVE, OP_SAMPLE,
+    OP_START, OP_TICK, OP_UPDATE, PluginTable, RC_ERROR, RC_OK, RC_PANIC, STATUS_FAILURE,
+    STATUS_RUNNING, STATUS_SUCCESS, TickInput, TickOutput,
 };
-use serde::Deserialize;
 use sous_api::{
-    ArmCommands, ArmInfo, BackendInfo, Blackboard, BuildContext, BuildError, Capabilities,
-    ClockKind, Condition, Monitor, MonitorContext, Observation, ParamSpec, Skill, Status,
+    ArmCommands, Blackboard, BuildContext, Condition, Factory, KeyId, Monitor, MonitorContext,
+    NodeSpec, Observation, Package, RegisterError, Registrar, Sensor, Skill, Status, StreamBlock,
     TickContext,
 };
 use std::ffi::{CString, c_char, c_void};
 use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::sync::OnceLock;
 
-/// What every plugin node kind declares besides its behaviour trait.
-pub trait PluginNode: Sized + Send + 'static {
-    /// The namespaced name (`example.wiggle`).
-    const NAME: &'static str;
-    /// One line for people.
-    const SUMMARY: &'static str;
-    /// The parameter schema.
-    fn params() -> Vec<ParamSpec>;
-    /// Builds the node from its validated parameters (RON text).
-    fn build(config: &str, ctx: &mut BuildContext<'_>) -> Result<Self, BuildError>;
+/// The registrar a plugin's package registers into: it keeps each node kind's spec and factory.
+#[derive(Default)]
+struct Collector {
+    nodes: Vec<(NodeSpec, Factory)>,
 }
 
-/// A plugin-side instance: the node and the buffers its calls reuse.
-#[derive(Debug)]
-pub struct Instance<T> {
-    node: T,
+impl Registrar for Collector {
+    fn register(&mut self, spec: NodeSpec, factory: Factory) -> Result<(), RegisterError> {
+        if let Some((first, _)) = self.nodes.iter().find(|(s, _)| s.name == spec.name) {
+            return Err(RegisterError::Duplicate {
+                name: first.name.clone(),
+                first: "this plugin".into(),
+                second: "this plugin again".into(),
+            });
+        }
+        self.nodes.push((spec, factory));
+        Ok(())
+    }
+}
+
+/// A plugin's tables and factories, built once and kept for the life of the process.
+pub struct Plugin {
+    table: PluginTable,
+    _nodes: Vec<NodeTable>,
+    factories: Vec<Factory>,
+}
+
+impl std::fmt::Debug for Plugin {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Plugin")
+            .field("nodes", &self.factories.len())
+            .finish()
+    }
+}
+
+// SAFETY: every pointer in the tables points to leaked, immutable strings, to the node array owned
+// by the same value, or to functions; nothing is written through them. The factories are `Send +
+// Sync` closures.
+unsafe impl Sync for Plugin {}
+// SAFETY: as above.
+unsafe impl Send for Plugin {}
+
+/// Strings the tables point to; leaked, because the tables live as long as the process.
+fn leak(s: &str) -> *const c_char {
+    let c = CString::new(s.replace('\0', " ")).unwrap_or_default();
+    Box::leak(c.into_boxed_c_str()).as_ptr()
+}
+
+fn kind_code(kind: sous_api::NodeKind) -> u32 {
+    match kind {
+        sous_api::NodeKind::Skill => KIND_SKILL,
+        sous_api::NodeKind::Condition => KIND_CONDITION,
+        sous_api::NodeKind::Monitor => KIND_MONITOR,
+        sous_api::NodeKind::Sensor => KIND_SENSOR,
+    }
+}
+
+impl Plugin {
+    fn build<P: Package>(package: &P, create: crate::CreateFn) -> Plugin {
+        let mut collector = Collector::default();
+        let load_error = match package.register(&mut collector) {
+            Ok(()) => std::ptr::null(),
+            Err(e) => {
+                collector.nodes.clear();
+                leak(&format!("package `{}` did not register: {e}", package.id()))
+            }
+        };
+        let mut nodes = Vec::with_capacity(collector.nodes.len());
+        let mut factories = Vec::with_capacity(collector.nodes.len());
+        for (spec, factory) in collector.nodes {
+            let params = ron::to_string(&spec.params).unwrap_or_else(|_| "[]".into());
+            nodes.push(NodeTable {
+                struct_size: std::mem::size_of::<NodeTable>() as u32,
+                kind: kind_code(spec.kind),
+                name: leak(&spec.name),
+                summary: leak(&spec.summary),
+                params_ron: leak(&params),
+            });
+            factories.push(factory);
+        }
+        let table = PluginTable {
+            magic: ABI_MAGIC,
+            abi_major: ABI_MAJOR,
+            abi_minor: ABI_MINOR,
+            struct_size: std::mem::size_of::<PluginTable>() as u32,
+            name: leak(package.id()),
+            version: leak(package.version()),
+            rustc_hint: leak(concat!("sous-plugin-sdk ", env!("CARGO_PKG_VERSION"))),
+            load_error,
+            node_count: nodes.len() as u32,
+            nodes: nodes.as_ptr(),
+            create,
+            destroy,
+            describe,
+            call,
+            last_error,
+        };
+        Plugin {
+            table,
+            _nodes: nodes,
+            factories,
+        }
+    }
+}
+
+/// The body of a plugin's entry function (see [`export_plugin!`](crate::export_plugin)): builds the
+/// tables once, on the first call, and returns them; null if building them panicked.
+pub fn plugin_entry<P: Package>(
+    cell: &'static OnceLock<Plugin>,
+    create: crate::CreateFn,
+    host_major: u16,
+    host_minor: u16,
+    package: impl FnOnce() -> P,
+) -> *const PluginTable {
+    // The host checks the versions in the table; the plugin answers whatever host asks.
+    let _ = (host_major, host_minor);
+    catch_unwind(AssertUnwindSafe(|| {
+        let plugin = cell.get_or_init(|| Plugin::build(&package(), create));
+        &plugin.table as *const PluginTable
+    }))
+    .unwrap_or(std::ptr::null())
+}
+
+enum NodeBox {
+    Skill(Box<dyn Skill>),
+    Condition(Box<dyn Condition>),
+    Monitor(Box<dyn Monitor>),
+    Sensor(Box<dyn Sensor>),
+}
+
+/// A plugin-side instance: the node, its own blackboard, and the buffers its calls reuse.
+struct Instance {
+    node: NodeBox,
+    info: InstanceInfo,
     obs: Observation,
     commands: ArmCommands,
     blackboard: Blackboard,
     events_seen: usize,
+    records: Vec<u8>,
+    frame: Vec<f64>,
+    changed: Vec<KeyId>,
     error: String,
     poisoned: bool,
-}
-
-#[derive(Deserialize)]
-struct CreateContext {
-    arms: Vec<String>,
 }
 
 fn copy_out(msg: &str, buf: *mut u8, cap: usize) -> usize {
@@ -65,16 +183,80 @@ fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
     }
 }
 
-/// Creates an instance of `T` from C arguments; used by [`NodeTable::create`].
+fn build_instance(factory: &Factory, config: &str, context: &str) -> Result<Instance, String> {
+    let context: CreateContext = ron::from_str(context).map_err(|e| format!("bad context: {e}"))?;
+    let mut blackboard = Blackboard::new();
+    let mut ctx = BuildContext::new(
+        &context.backend,
+        &mut blackboard,
+        &context.base_dir,
+        &context.streams,
+    );
+    let located = |e: sous_api::BuildError| match e.param {
+        // The parameter at fault travels in front of the message; the host splits it off.
+        Some(p) => format!("\u{1}{p}\u{1}{}", e.message),
+        None => e.message,
+    };
+    let node = match factory {
+        Factory::Skill(f) => NodeBox::Skill(f(config, &mut ctx).map_err(located)?),
+        Factory::Condition(f) => NodeBox::Condition(f(config, &mut ctx).map_err(located)?),
+        Factory::Monitor(f) => NodeBox::Monitor(f(config, &mut ctx).map_err(located)?),
+        Factory::Sensor(f) => NodeBox::Sensor(f(config, &mut ctx).map_err(located)?),
+    };
+    let uses = ctx.take_key_uses();
+    let keys = blackboard
+        .key_names()
+        .enumerate()
+        .filter_map(|(i, n)| {
+            blackboard
+                .value_type(KeyId(i as u32))
+                .map(|t| (n.to_string(), t))
+        })
+        .collect();
+    let mut info = InstanceInfo {
+        keys,
+        uses,
+        ..Default::default()
+    };
+    let mut frame = Vec::new();
+    match &node {
+        NodeBox::Skill(s) => info.arms = s.arms().iter().map(|&a| a as u32).collect(),
+        NodeBox::Monitor(m) => info.period = Some(m.period()),
+        NodeBox::Sensor(s) => {
+            let stream = s.stream();
+            frame = vec![0.0; stream.channels.len()];
+            info.stream = Some(stream);
+        }
+        NodeBox::Condition(_) => {}
+    }
+    Ok(Instance {
+        node,
+        info,
+        obs: Observation::default(),
+        commands: ArmCommands::default(),
+        blackboard,
+        events_seen: 0,
+        records: Vec::new(),
+        frame,
+        changed: Vec::new(),
+        error: String::new(),
+        poisoned: false,
+    })
+}
+
+/// Creates an instance of node kind `node` of `plugin`; the body of a plugin's
+/// [`PluginTable::create`].
 ///
 /// # Safety
 /// `config` and `context` must point to `config_len` and `context_len` readable bytes, `out` to a
 /// writable pointer, `err` to `err_cap` writable bytes and `err_len` to a writable `usize`.
 #[expect(
     clippy::too_many_arguments,
-    reason = "the C signature of NodeTable::create"
+    reason = "the C signature of PluginTable::create"
 )]
-pub unsafe fn create_instance<T: PluginNode>(
+pub unsafe fn create_from(
+    plugin: &OnceLock<Plugin>,
+    node: u32,
     config: *const u8,
     config_len: usize,
     context: *const u8,
@@ -92,6 +274,12 @@ pub unsafe fn create_instance<T: PluginNode>(
         }
         RC_ERROR
     };
+    if config.is_null() || context.is_null() || out.is_null() {
+        return fail("null argument".into());
+    }
+    let Some(factory) = plugin.get().and_then(|p| p.factories.get(node as usize)) else {
+        return fail(format!("this plugin has no node kind number {node}"));
+    };
     // SAFETY: the caller guarantees both ranges are readable for the duration of the call.
     let (config, context) = unsafe {
         (
@@ -99,58 +287,16 @@ pub unsafe fn create_instance<T: PluginNode>(
             std::slice::from_raw_parts(context, context_len),
         )
     };
-    let result = catch_unwind(AssertUnwindSafe(|| -> Result<Instance<T>, String> {
+    let result = catch_unwind(AssertUnwindSafe(|| -> Result<Instance, String> {
         let config =
             std::str::from_utf8(config).map_err(|e| format!("configuration is not UTF-8: {e}"))?;
         let context =
             std::str::from_utf8(context).map_err(|e| format!("context is not UTF-8: {e}"))?;
-        let context: CreateContext =
-            ron::from_str(context).map_err(|e| format!("bad context: {e}"))?;
-        let info = BackendInfo {
-            name: "host".into(),
-            arms: context
-                .arms
-                .iter()
-                .map(|n| ArmInfo {
-                    name: n.clone(),
-                    base: Default::default(),
-                    tool: String::new(),
-                })
-                .collect(),
-            mics: Vec::new(),
-            audio_rate: 0.0,
-            wrench_rate: 0.0,
-            control_period: 0.001,
-            clock: ClockKind::Simulated,
-            capabilities: Capabilities::default(),
-        };
-        let mut blackboard = Blackboard::new();
-        let base = std::env::current_dir().unwrap_or_default();
-        let mut ctx = BuildContext {
-            backend: &info,
-            blackboard: &mut blackboard,
-            base_dir: &base,
-        };
-        let node = T::build(config, &mut ctx).map_err(|e| match e.param {
-            Some(p) => format!("parameter `{p}`: {}", e.message),
-            None => e.message,
-        })?;
-        Ok(Instance {
-            node,
-            obs: Observation::default(),
-            commands: ArmCommands::default(),
-            blackboard,
-            events_seen: 0,
-            error: String::new(),
-            poisoned: false,
-        })
+        build_instance(factory, config, context)
     }));
     match result {
         Ok(Ok(inst)) => {
-            if out.is_null() {
-                return fail("null output pointer".into());
-            }
-            // SAFETY: `out` is writable (caller contract); the box is freed by `destroy::<T>`.
+            // SAFETY: `out` is writable (checked non-null, caller contract); `destroy` frees the box.
             unsafe { *out = Box::into_raw(Box::new(inst)).cast() };
             RC_OK
         }
@@ -162,14 +308,149 @@ pub unsafe fn create_instance<T: PluginNode>(
     }
 }
 
+fn status_pod(s: Status) -> u8 {
+    match s {
+        Status::Running => STATUS_RUNNING,
+        Status::Success => STATUS_SUCCESS,
+        Status::Failure => STATUS_FAILURE,
+    }
+}
+
+impl Instance {
+    /// Takes in what the host sent: the observation, the sensor streams, the arms' commands, and the
+    /// values of the node's keys that changed since its last call.
+    fn load(&mut self, input: &TickInput) -> Result<(), String> {
+        observation_from_input(input, &mut self.obs);
+        let streams: &[crate::StreamPod] = if input.streams.is_null() || input.stream_count == 0 {
+            &[]
+        } else {
+            // SAFETY: the host passes `stream_count` stream descriptions valid during the call.
+            unsafe { std::slice::from_raw_parts(input.streams, input.stream_count) }
+        };
+        self.obs
+            .streams
+            .resize_with(streams.len(), StreamBlock::default);
+        for (block, pod) in self.obs.streams.iter_mut().zip(streams) {
+            block.first_frame = pod.first_frame;
+            block.t = pod.t;
+            block.channels = pod.channels as usize;
+            block.samples.clear();
+            if !pod.samples.is_null() && pod.len > 0 {
+                // SAFETY: the host guarantees `samples` points to `len` values during the call.
+                let s = unsafe { std::slice::from_raw_parts(pod.samples, pod.len) };
+                block.samples.extend_from_slice(s);
+            }
+        }
+        let n = (input.arm_count as usize).min(MAX_ARMS);
+        if self.commands.len() != n {
+            self.commands =
+                ArmCommands::new(input.commands[..n].iter().map(command_from_pod).collect());
+        } else {
+            for (slot, pod) in self.commands.as_mut_slice().iter_mut().zip(&input.commands) {
+                *slot = command_from_pod(pod);
+            }
+        }
+        if !input.values.is_null() && input.values_len > 0 {
+            // SAFETY: the host guarantees `values` points to `values_len` bytes during the call.
+            let bytes = unsafe { std::slice::from_raw_parts(input.values, input.values_len) };
+            let mut reader = codec::Reader::new(bytes);
+            while let Some(record) = reader.next_record().map_err(|e| e.to_string())? {
+                if let Record::Value { key, value } = record {
+                    self.blackboard
+                        .set(KeyId(key), value)
+                        .map_err(|e| format!("the host sent a bad value: {e}"))?;
+                }
+            }
+        }
+        // What the host sent is not the node's own writes: do not echo it back.
+        self.blackboard.take_changed(&mut self.changed);
+        Ok(())
+    }
+
+    /// Hands back what the call produced: new commands, the node's blackboard writes and events, and
+    /// a sensor frame.
+    fn store(&mut self, input: &TickInput, output: &mut TickOutput, frame: bool) {
+        output.command_mask = 0;
+        for (i, c) in self.commands.as_slice().iter().enumerate().take(MAX_ARMS) {
+            let pod = command_to_pod(c);
+            if pod != input.commands[i] {
+                output.commands[i] = pod;
+                output.command_mask |= 1 << i;
+            }
+        }
+        self.records.clear();
+        self.blackboard.take_changed(&mut self.changed);
+        self.changed.sort_unstable();
+        self.changed.dedup();
+        for &key in &self.changed {
+            if let Some(v) = self.blackboard.get(key) {
+                codec::put_value_record(&mut self.records, key.0, v);
+            }
+        }
+        for e in &self.blackboard.events()[self.events_seen..] {
+            codec::put_event_record(&mut self.records, self.blackboard.event_name(e.kind), e.t);
+        }
+        self.events_seen = self.blackboard.events().len();
+        if frame {
+            codec::put_frame_record(&mut self.records, &self.frame);
+        }
+        output.records = self.records.as_ptr();
+        output.records_len = self.records.len();
+    }
+
+    fn run(&mut self, op: u32, input: &TickInput, output: &mut TickOutput) -> Result<(), String> {
+        self.load(input)?;
+        let mut ctx = TickContext {
+            t: input.t,
+            dt: input.dt,
+            scope_start: input.scope_start,
+            obs: &self.obs,
+            blackboard: &mut self.blackboard,
+            commands: &mut self.commands,
+        };
+        let mut frame = false;
+        let result: Result<(), sous_api::NodeError> = match (&mut self.node, op) {
+            (NodeBox::Skill(s), OP_START) => s.start(&mut ctx),
+            (NodeBox::Skill(s), OP_TICK) => s.tick(&mut ctx).map(|st| {
+                output.status = status_pod(st);
+            }),
+            (NodeBox::Skill(s), OP_HALT) => {
+                s.halt(&mut ctx);
+                Ok(())
+            }
+            (NodeBox::Condition(c), OP_START) => c.start(&mut ctx),
+            (NodeBox::Condition(c), OP_CHECK) => c.check(&mut ctx).map(|b| {
+                output.status = if b { STATUS_SUCCESS } else { STATUS_FAILURE };
+            }),
+            (NodeBox::Monitor(m), OP_OBSERVE) => m.observe(&self.obs),
+            (NodeBox::Monitor(m), OP_UPDATE) => {
+                let mut mctx = MonitorContext {
+                    t: input.t,
+                    obs: &self.obs,
+                    blackboard: &mut self.blackboard,
+                    source: 0,
+                };
+                m.update(&mut mctx)
+            }
+            (NodeBox::Sensor(s), OP_SAMPLE) => {
+                frame = true;
+                s.sample(&self.obs, &mut self.frame)
+            }
+            _ => return Err(format!("operation {op} does not apply to this node kind")),
+        };
+        self.store(input, output, frame);
+        result.map_err(|e| e.message)
+    }
+}
+
 /// Runs `f` on the instance behind `inst`, catching panics and recording errors.
-fn guard<T>(inst: *mut c_void, f: impl FnOnce(&mut Instance<T>) -> Result<(), String>) -> i32 {
+fn guard(inst: *mut c_void, f: impl FnOnce(&mut Instance) -> Result<(), String>) -> i32 {
     if inst.is_null() {
         return RC_ERROR;
     }
-    // SAFETY: `inst` was produced by `create_instance::<T>` for this node table and is only used by
-    // one thread at a time (host contract).
-    let inst = unsafe { &mut *inst.cast::<Instance<T>>() };
+    // SAFETY: `inst` was produced by `create_from` and is only used by one thread at a time (host
+    // contract).
+    let inst = unsafe { &mut *inst.cast::<Instance>() };
     if inst.poisoned {
         return RC_PANIC;
     }
@@ -187,431 +468,44 @@ fn guard<T>(inst: *mut c_void, f: impl FnOnce(&mut Instance<T>) -> Result<(), St
     }
 }
 
-impl<T> Instance<T> {
-    fn load(&mut self, input: &TickInput) {
-        observation_from_input(input, &mut self.obs);
-        let n = (input.arm_count as usize).min(MAX_ARMS);
-        let cmds: Vec<_> = input.commands[..n].iter().map(command_from_pod).collect();
-        if self.commands.as_slice().len() != n {
-            self.commands = ArmCommands::new(cmds);
-        } else {
-            for (slot, c) in self.commands.as_mut_slice().iter_mut().zip(cmds) {
-                *slot = c;
-            }
-        }
-    }
-
-    fn store(&mut self, input: &TickInput, output: &mut TickOutput) {
-        output.command_mask = 0;
-        for (i, c) in self.commands.as_slice().iter().enumerate().take(MAX_ARMS) {
-            let pod = command_to_pod(c);
-            if pod != input.commands[i] {
-                output.commands[i] = pod;
-                output.command_mask |= 1 << i;
-            }
-        }
-        output.event_count = 0;
-        let events = &self.blackboard.events()[self.events_seen..];
-        // Events beyond what one call carries go out with the next call.
-        for e in events.iter().take(MAX_EVENTS) {
-            let name = self.blackboard.event_name(e.kind);
-            // Cut a name too long for the ABI at a character boundary, so it stays valid UTF-8.
-            let mut n = name.len().min(EVENT_NAME_LEN);
-            while !name.is_char_boundary(n) {
-                n -= 1;
-            }
-            let name = name.as_bytes();
-            let mut pod = EventPod {
-                t: e.t,
-                name_len: n as u32,
-                ..Default::default()
-            };
-            pod.name[..n].copy_from_slice(&name[..n]);
-            output.events[output.event_count as usize] = pod;
-            output.event_count += 1;
-        }
-        self.events_seen += output.event_count as usize;
-    }
-}
-
-fn status_pod(s: Status) -> u8 {
-    match s {
-        Status::Running => STATUS_RUNNING,
-        Status::Success => STATUS_SUCCESS,
-        Status::Failure => STATUS_FAILURE,
-    }
-}
-
-macro_rules! with_ctx {
-    ($inst:ident, $input:ident, $output:ident, |$ctx:ident| $body:expr) => {{
-        $inst.load($input);
-        let result = {
-            let mut $ctx = TickContext {
-                t: $input.t,
-                dt: $input.dt,
-                scope_start: $input.scope_start,
-                obs: &$inst.obs,
-                blackboard: &mut $inst.blackboard,
-                commands: &mut $inst.commands,
-            };
-            $body
-        };
-        $inst.store($input, $output);
-        result
-    }};
-}
-
-fn call_ptrs<'a>(
+unsafe extern "C" fn call(
+    inst: *mut c_void,
+    op: u32,
     input: *const TickInput,
     output: *mut TickOutput,
-) -> Result<(&'a TickInput, &'a mut TickOutput), String> {
+) -> i32 {
     if input.is_null() || output.is_null() {
-        return Err("null tick data".into());
+        return RC_ERROR;
     }
     // SAFETY: the host passes valid, exclusive pointers to its own buffers for the call's duration.
-    Ok(unsafe { (&*input, &mut *output) })
+    let (input, output) = unsafe { (&*input, &mut *output) };
+    guard(inst, |i| i.run(op, input, output))
 }
 
-unsafe extern "C" fn skill_start<T: PluginNode + Skill>(
-    inst: *mut c_void,
-    input: *const TickInput,
-    output: *mut TickOutput,
-) -> i32 {
-    guard::<T>(inst, |i| {
-        let (input, output) = call_ptrs(input, output)?;
-        with_ctx!(i, input, output, |ctx| i.node.start(&mut ctx)).map_err(|e| e.message)
-    })
-}
-
-unsafe extern "C" fn skill_tick<T: PluginNode + Skill>(
-    inst: *mut c_void,
-    input: *const TickInput,
-    output: *mut TickOutput,
-) -> i32 {
-    guard::<T>(inst, |i| {
-        let (input, output) = call_ptrs(input, output)?;
-        let s = with_ctx!(i, input, output, |ctx| i.node.tick(&mut ctx)).map_err(|e| e.message)?;
-        output.status = status_pod(s);
-        Ok(())
-    })
-}
-
-unsafe extern "C" fn skill_halt<T: PluginNode + Skill>(
-    inst: *mut c_void,
-    input: *const TickInput,
-    output: *mut TickOutput,
-) -> i32 {
-    guard::<T>(inst, |i| {
-        let (input, output) = call_ptrs(input, output)?;
-        with_ctx!(i, input, output, |ctx| i.node.halt(&mut ctx));
-        Ok(())
-    })
-}
-
-unsafe extern "C" fn skill_arms<T: PluginNode + Skill>(
-    inst: *mut c_void,
-    out: *mut u32,
-    cap: usize,
-) -> usize {
-    let mut count = 0;
-    let rc = guard::<T>(inst, |i| {
-        let arms = i.node.arms();
-        count = arms.len();
-        for (k, a) in arms.iter().enumerate().take(cap) {
-            if !out.is_null() {
-                // SAFETY: the host passes `cap` writable slots; `k < cap`.
-                unsafe { *out.add(k) = *a as u32 };
-            }
-        }
+unsafe extern "C" fn describe(inst: *mut c_void, buf: *mut u8, cap: usize) -> usize {
+    let mut text = String::new();
+    guard(inst, |i| {
+        text = ron::to_string(&i.info).map_err(|e| e.to_string())?;
         Ok(())
     });
-    if rc == RC_OK { count } else { 0 }
+    copy_out(&text, buf, cap)
 }
 
-unsafe extern "C" fn condition_start<T: PluginNode + Condition>(
-    inst: *mut c_void,
-    input: *const TickInput,
-    output: *mut TickOutput,
-) -> i32 {
-    guard::<T>(inst, |i| {
-        let (input, output) = call_ptrs(input, output)?;
-        with_ctx!(i, input, output, |ctx| i.node.start(&mut ctx)).map_err(|e| e.message)
-    })
-}
-
-unsafe extern "C" fn condition_check<T: PluginNode + Condition>(
-    inst: *mut c_void,
-    input: *const TickInput,
-    output: *mut TickOutput,
-) -> i32 {
-    guard::<T>(inst, |i| {
-        let (input, output) = call_ptrs(input, output)?;
-        let b = with_ctx!(i, input, output, |ctx| i.node.check(&mut ctx)).map_err(|e| e.message)?;
-        output.status = if b { STATUS_SUCCESS } else { STATUS_FAILURE };
-        Ok(())
-    })
-}
-
-unsafe extern "C" fn monitor_observe<T: PluginNode + Monitor>(
-    inst: *mut c_void,
-    input: *const TickInput,
-    output: *mut TickOutput,
-) -> i32 {
-    guard::<T>(inst, |i| {
-        let (input, _) = call_ptrs(input, output)?;
-        observation_from_input(input, &mut i.obs);
-        i.node.observe(&i.obs).map_err(|e| e.message)
-    })
-}
-
-unsafe extern "C" fn monitor_update<T: PluginNode + Monitor>(
-    inst: *mut c_void,
-    input: *const TickInput,
-    output: *mut TickOutput,
-) -> i32 {
-    guard::<T>(inst, |i| {
-        let (input, output) = call_ptrs(input, output)?;
-        observation_from_input(input, &mut i.obs);
-        let mut ctx = MonitorContext {
-            t: input.t,
-            obs: &i.obs,
-            blackboard: &mut i.blackboard,
-            source: 0,
-        };
-        let r = i.node.update(&mut ctx).map_err(|e| e.message);
-        i.store(input, output);
-        r
-    })
-}
-
-unsafe extern "C" fn monitor_period<T: PluginNode + Monitor>(inst: *mut c_void) -> f64 {
-    let mut p = f64::NAN;
-    guard::<T>(inst, |i| {
-        p = i.node.period();
-        Ok(())
-    });
-    p
-}
-
-unsafe extern "C" fn no_call(
-    _inst: *mut c_void,
-    _input: *const TickInput,
-    _output: *mut TickOutput,
-) -> i32 {
-    RC_ERROR
-}
-
-unsafe extern "C" fn no_period(_inst: *mut c_void) -> f64 {
-    f64::NAN
-}
-
-unsafe extern "C" fn no_arms(_inst: *mut c_void, _out: *mut u32, _cap: usize) -> usize {
-    0
-}
-
-unsafe extern "C" fn destroy<T>(inst: *mut c_void) {
+unsafe extern "C" fn destroy(inst: *mut c_void) {
     if inst.is_null() {
         return;
     }
     let _ = catch_unwind(AssertUnwindSafe(|| {
-        // SAFETY: `inst` came from `Box::into_raw` in `create_instance::<T>` and is destroyed once.
-        drop(unsafe { Box::from_raw(inst.cast::<Instance<T>>()) });
+        // SAFETY: `inst` came from `Box::into_raw` in `create_from` and is destroyed once.
+        drop(unsafe { Box::from_raw(inst.cast::<Instance>()) });
     }));
 }
 
-unsafe extern "C" fn last_error<T>(inst: *mut c_void, buf: *mut u8, cap: usize) -> usize {
+unsafe extern "C" fn last_error(inst: *mut c_void, buf: *mut u8, cap: usize) -> usize {
     if inst.is_null() {
         return 0;
     }
-    // SAFETY: as in `guard`; reading the error string does not run user code.
-    let inst = unsafe { &*inst.cast::<Instance<T>>() };
+    // SAFETY: as in `guard`; reading the error string does not run node code.
+    let inst = unsafe { &*inst.cast::<Instance>() };
     copy_out(&inst.error, buf, cap)
-}
-
-unsafe extern "C" fn create<T: PluginNode>(
-    config: *const u8,
-    config_len: usize,
-    context: *const u8,
-    context_len: usize,
-    out: *mut *mut c_void,
-    err: *mut u8,
-    err_cap: usize,
-    err_len: *mut usize,
-) -> i32 {
-    // SAFETY: forwarded verbatim under the same contract.
-    unsafe {
-        create_instance::<T>(
-            config,
-            config_len,
-            context,
-            context_len,
-            out,
-            err,
-            err_cap,
-            err_len,
-        )
-    }
-}
-
-/// Strings the tables point to; leaked, because the tables live as long as the process.
-fn leak(s: &str) -> *const c_char {
-    let c = CString::new(s.replace('\0', " ")).unwrap_or_default();
-    Box::leak(c.into_boxed_c_str()).as_ptr()
-}
-
-fn base_table<T: PluginNode>(kind: u32) -> NodeTable {
-    let params = ron::to_string(&T::params()).unwrap_or_else(|_| "[]".into());
-    NodeTable {
-        struct_size: std::mem::size_of::<NodeTable>() as u32,
-        kind,
-        name: leak(T::NAME),
-        summary: leak(T::SUMMARY),
-        params_ron: leak(&params),
-        create: create::<T>,
-        destroy: destroy::<T>,
-        start: no_call,
-        tick: no_call,
-        halt: no_call,
-        observe: no_call,
-        update: no_call,
-        period: no_period,
-        arms: no_arms,
-        last_error: last_error::<T>,
-    }
-}
-
-/// The node table of a plugin node kind. `kind` is [`KIND_SKILL`], [`KIND_CONDITION`] or
-/// [`KIND_MONITOR`]; the traits it needs are checked by [`Table`].
-pub fn table_for<K: Table>() -> NodeTable {
-    K::table()
-}
-
-/// Node kinds that can be exported: one impl per behaviour trait, chosen by the `export_plugin!` list
-/// the type is named in.
-pub trait Table {
-    /// The node table.
-    fn table() -> NodeTable;
-}
-
-/// Marks a type exported as a skill.
-#[derive(Debug)]
-pub struct AsSkill<T>(std::marker::PhantomData<T>);
-/// Marks a type exported as a condition.
-#[derive(Debug)]
-pub struct AsCondition<T>(std::marker::PhantomData<T>);
-/// Marks a type exported as a monitor.
-#[derive(Debug)]
-pub struct AsMonitor<T>(std::marker::PhantomData<T>);
-
-impl<T: PluginNode + Skill> Table for AsSkill<T> {
-    fn table() -> NodeTable {
-        NodeTable {
-            start: skill_start::<T>,
-            tick: skill_tick::<T>,
-            halt: skill_halt::<T>,
-            arms: skill_arms::<T>,
-            ..base_table::<T>(KIND_SKILL)
-        }
-    }
-}
-
-impl<T: PluginNode + Condition> Table for AsCondition<T> {
-    fn table() -> NodeTable {
-        NodeTable {
-            start: condition_start::<T>,
-            tick: condition_check::<T>,
-            ..base_table::<T>(KIND_CONDITION)
-        }
-    }
-}
-
-impl<T: PluginNode + Monitor> Table for AsMonitor<T> {
-    fn table() -> NodeTable {
-        NodeTable {
-            observe: monitor_observe::<T>,
-            update: monitor_update::<T>,
-            period: monitor_period::<T>,
-            ..base_table::<T>(KIND_MONITOR)
-        }
-    }
-}
-
-/// A plugin's tables, built once and kept for the life of the process.
-#[derive(Debug)]
-pub struct StaticTable {
-    table: PluginTable,
-    _nodes: Vec<NodeTable>,
-}
-
-// SAFETY: every pointer in the tables points to leaked, immutable data (strings, the node array) or to
-// functions; nothing is ever written through them, so sharing between threads is sound.
-unsafe impl Sync for StaticTable {}
-// SAFETY: as above.
-unsafe impl Send for StaticTable {}
-
-impl StaticTable {
-    /// Builds the plugin table of package `name` at `version` with its nodes.
-    pub fn new(name: &str, version: &str, nodes: Vec<NodeTable>) -> Self {
-        let table = PluginTable {
-            magic: ABI_MAGIC,
-            abi_major: ABI_MAJOR,
-            abi_minor: ABI_MINOR,
-            struct_size: std::mem::size_of::<PluginTable>() as u32,
-            name: leak(name),
-            version: leak(version),
-            rustc_hint: leak(concat!("sous-plugin-sdk ", env!("CARGO_PKG_VERSION"))),
-            node_count: nodes.len() as u32,
-            nodes: nodes.as_ptr(),
-        };
-        StaticTable {
-            table,
-            _nodes: nodes,
-        }
-    }
-
-    /// The table the entry function returns.
-    pub fn table(&self) -> *const PluginTable {
-        &self.table
-    }
-}
-
-/// Exports a plugin: the entry symbol and the tables of its node kinds.
-///
-/// ```ignore
-/// sous_plugin_sdk::export_plugin!(
-///     name: "sous.example",
-///     version: "0.1.0",
-///     skills: [Wiggle],
-///     conditions: [],
-///     monitors: [ForcePeak],
-/// );
-/// ```
-#[macro_export]
-macro_rules! export_plugin {
-    (
-        name: $name:expr,
-        version: $version:expr,
-        skills: [$($skill:ty),* $(,)?],
-        conditions: [$($condition:ty),* $(,)?],
-        monitors: [$($monitor:ty),* $(,)?] $(,)?
-    ) => {
-        /// The plugin's entry point (sous plugin ABI).
-        #[allow(unsafe_code, reason = "the one exported symbol of the plugin ABI")]
-        #[unsafe(no_mangle)]
-        pub extern "C" fn sous_plugin_entry(_host_major: u16, _host_minor: u16) -> *const $crate::PluginTable {
-            static TABLE: ::std::sync::OnceLock<$crate::StaticTable> = ::std::sync::OnceLock::new();
-            let built = ::std::panic::catch_unwind(|| {
-                TABLE
-                    .get_or_init(|| {
-                        let mut nodes = ::std::vec::Vec::new();
-                        $( nodes.push($crate::table_for::<$crate::AsSkill<$skill>>()); )*
-                        $( nodes.push($crate::table_for::<$crate::AsCondition<$condition>>()); )*
-                        $( nodes.push($crate::table_for::<$crate::AsMonitor<$monitor>>()); )*
-                        $crate::StaticTable::new($name, $version, nodes)
-                    })
-                    .table()
-            });
-            built.unwrap_or(::std::ptr::null())
-        }
-    };
 }

@@ -1,41 +1,35 @@
-//! The plugin ABI of sous, and the SDK that lets a plugin author write ordinary Rust.
+//! The plugin ABI of sous, and the SDK that turns any node package into a plugin.
 //!
 //! Rust has no stable ABI: trait objects, `String` and `Vec` layouts may differ between two builds, so
 //! a plugin built by another compiler version must never exchange them with the host (bevy removed
 //! its Rust-ABI dynamic plugins for this reason). A sous plugin is a `cdylib` that exports one
 //! `extern "C"` function, [`ENTRY_SYMBOL`], returning a `#[repr(C)]` [`PluginTable`]: a magic number,
-//! the ABI version (major, minor), the table's own size, the plugin's name and version, and one
-//! [`NodeTable`] of plain function pointers per node kind. Configuration crosses as RON text, tick data
-//! as the plain structs [`TickInput`] and [`TickOutput`]; every entry point catches panics; the host
-//! never unloads a library.
+//! the ABI version (major, minor), the table's own size, the package's name and version, one
+//! [`NodeTable`] per node kind (name, kind, summary, parameter schema), and the plugin's function
+//! pointers. Configuration and descriptions cross as RON text, tick data as the plain structs
+//! [`TickInput`] and [`TickOutput`], blackboard values, events and sensor frames as records in a
+//! byte buffer ([`codec`]); every entry point catches panics; the host never unloads a library.
 //!
-//! # Writing a plugin
+//! # One authoring model
+//!
+//! A plugin is written exactly like a built-in package: node types implementing `sous_api::Skill`,
+//! `Condition`, `Monitor` or `Sensor`, a parameter struct per node (`#[derive(NodeParams)]`), and a
+//! `sous_api::Package` whose `register` lists them. Linked into `sous`, the registry calls `register`;
+//! built as a `cdylib`, one line exports the same package:
 //!
 //! ```ignore
-//! use sous_plugin_sdk::{export_plugin, PluginNode};
-//! use sous_api::{Skill, Status, TickContext, NodeError, BuildContext, BuildError, ParamSpec, ParamType, Literal};
-//!
-//! struct Pause { left: u32 }
-//! impl Skill for Pause {
-//!     fn tick(&mut self, _ctx: &mut TickContext<'_>) -> Result<Status, NodeError> {
-//!         self.left = self.left.saturating_sub(1);
-//!         Ok(if self.left == 0 { Status::Success } else { Status::Running })
-//!     }
-//! }
-//! impl PluginNode for Pause {
-//!     const NAME: &'static str = "mine.pause";
-//!     const SUMMARY: &'static str = "Waits a number of cycles.";
-//!     fn params() -> Vec<ParamSpec> { vec![ParamSpec::required("cycles", ParamType::Integer { min: Some(1), max: None }, "Cycles to wait.")] }
-//!     fn build(config: &str, _ctx: &mut BuildContext<'_>) -> Result<Self, BuildError> { /* parse config with ron */ }
-//! }
-//! export_plugin!(name: "mine", version: "0.1.0", skills: [Pause], conditions: [], monitors: []);
+//! sous_plugin_sdk::export_plugin!(my_crate::MyPackage);
 //! ```
+//!
+//! Inside the plugin the SDK registers the package into its own registrar, keeps the factories, and
+//! serves the host's calls by building and driving the very same boxed nodes. A plugin node sees what
+//! a built-in one sees: the real backend description, paths resolved against the same folder, the
+//! blackboard keys it declared (values of every type cross in both directions), the sensor streams it
+//! subscribed to, events, and its arms' commands.
 //!
 //! # Limitations
 //!
-//! A plugin node sees its own blackboard, not the host's: events it posts reach the host's event log
-//! (by name), but it cannot read host keys. At most [`MAX_ARMS`] arms and [`MAX_EVENTS`] events per
-//! call cross the boundary.
+//! At most [`MAX_ARMS`] arms cross the boundary. Backends are linked into sous, not loaded as plugins.
 
 #![allow(
     unsafe_code,
@@ -50,17 +44,14 @@ pub use sous_api;
 pub const ENTRY_SYMBOL: &str = "sous_plugin_entry";
 /// `b"SOUSPLG\0"` as a little-endian `u64`.
 pub const ABI_MAGIC: u64 = u64::from_le_bytes(*b"SOUSPLG\0");
-/// Bumped on any layout change of existing fields.
-pub const ABI_MAJOR: u16 = 1;
+/// Bumped on any layout change of existing fields. Version 2 carries typed blackboard values, the
+/// real backend description, sensor streams, and one function table per plugin.
+pub const ABI_MAJOR: u16 = 2;
 /// Bumped on append-only additions.
 pub const ABI_MINOR: u16 = 0;
 
 /// Most arms one call carries.
 pub const MAX_ARMS: usize = 4;
-/// Most events one call returns.
-pub const MAX_EVENTS: usize = 8;
-/// Longest event name, in bytes.
-pub const EVENT_NAME_LEN: usize = 48;
 
 /// [`NodeTable::kind`] of a skill.
 pub const KIND_SKILL: u32 = 1;
@@ -68,6 +59,23 @@ pub const KIND_SKILL: u32 = 1;
 pub const KIND_CONDITION: u32 = 2;
 /// [`NodeTable::kind`] of a monitor.
 pub const KIND_MONITOR: u32 = 3;
+/// [`NodeTable::kind`] of a sensor.
+pub const KIND_SENSOR: u32 = 4;
+
+/// [`PluginTable::call`] operation: a skill's or condition's first tick.
+pub const OP_START: u32 = 1;
+/// [`PluginTable::call`] operation: a skill's tick (status in [`TickOutput::status`]).
+pub const OP_TICK: u32 = 2;
+/// [`PluginTable::call`] operation: a skill is halted.
+pub const OP_HALT: u32 = 3;
+/// [`PluginTable::call`] operation: a condition's check (Success or Failure).
+pub const OP_CHECK: u32 = 4;
+/// [`PluginTable::call`] operation: a monitor's every-cycle observation.
+pub const OP_OBSERVE: u32 = 5;
+/// [`PluginTable::call`] operation: a monitor's periodic update.
+pub const OP_UPDATE: u32 = 6;
+/// [`PluginTable::call`] operation: a sensor's frame (returned as a frame record).
+pub const OP_SAMPLE: u32 = 7;
 
 /// [`TickOutput::status`]: Running.
 pub const STATUS_RUNNING: u8 = 0;
@@ -102,18 +110,33 @@ pub struct PluginTable {
     pub name: *const c_char,
     /// The package version, NUL-terminated.
     pub version: *const c_char,
-    /// The compiler that built it, informational.
+    /// The SDK and compiler that built it, informational.
     pub rustc_hint: *const c_char,
+    /// Null, or why the plugin could not set itself up (its package refused to register): the host
+    /// refuses the plugin with this message.
+    pub load_error: *const c_char,
     /// Number of node tables.
     pub node_count: u32,
-    /// The node tables.
+    /// The node tables; their stride is the `struct_size` of the first.
     pub nodes: *const NodeTable,
+    /// Creates an instance of a node kind.
+    pub create: CreateFn,
+    /// Frees an instance.
+    pub destroy: DestroyFn,
+    /// Describes an instance (RON [`InstanceInfo`]).
+    pub describe: DescribeFn,
+    /// Runs one operation (`OP_*`) on an instance.
+    pub call: CallFn,
+    /// Copies an instance's last error.
+    pub last_error: LastErrorFn,
 }
 
-/// Creates an instance. `config` is the node's validated parameters as RON text, `context` a RON
-/// `(arms: ["knife", …])`. On success writes the instance to `out` and returns [`RC_OK`]; on failure
-/// writes up to `err_cap` bytes of message to `err`, its length to `err_len`, and returns an error code.
+/// Creates an instance of node kind number `node` (an index into [`PluginTable::nodes`]). `config` is
+/// the node's validated parameters as RON text, `context` a RON [`CreateContext`]. On success writes
+/// the instance to `out` and returns [`RC_OK`]; on failure writes up to `err_cap` bytes of message to
+/// `err`, its full length to `err_len`, and returns an error code.
 pub type CreateFn = unsafe extern "C" fn(
+    node: u32,
     config: *const u8,
     config_len: usize,
     context: *const u8,
@@ -125,16 +148,15 @@ pub type CreateFn = unsafe extern "C" fn(
 ) -> i32;
 /// Frees an instance.
 pub type DestroyFn = unsafe extern "C" fn(inst: *mut c_void);
-/// Starts, ticks or halts a skill or condition; observes or updates a monitor.
+/// Writes up to `cap` bytes of the instance's RON [`InstanceInfo`] to `buf`; returns its full length.
+pub type DescribeFn = unsafe extern "C" fn(inst: *mut c_void, buf: *mut u8, cap: usize) -> usize;
+/// Runs operation `op` on an instance.
 pub type CallFn = unsafe extern "C" fn(
     inst: *mut c_void,
+    op: u32,
     input: *const TickInput,
     output: *mut TickOutput,
 ) -> i32;
-/// A monitor's period (s).
-pub type PeriodFn = unsafe extern "C" fn(inst: *mut c_void) -> f64;
-/// The arms a skill moves: writes up to `cap` indices, returns how many there are.
-pub type ArmsFn = unsafe extern "C" fn(inst: *mut c_void, out: *mut u32, cap: usize) -> usize;
 /// Copies the last error message into `buf`, returns its full length.
 pub type LastErrorFn = unsafe extern "C" fn(inst: *mut c_void, buf: *mut u8, cap: usize) -> usize;
 
@@ -144,7 +166,7 @@ pub type LastErrorFn = unsafe extern "C" fn(inst: *mut c_void, buf: *mut u8, cap
 pub struct NodeTable {
     /// `size_of::<NodeTable>()` as built.
     pub struct_size: u32,
-    /// [`KIND_SKILL`], [`KIND_CONDITION`] or [`KIND_MONITOR`].
+    /// [`KIND_SKILL`], [`KIND_CONDITION`], [`KIND_MONITOR`] or [`KIND_SENSOR`].
     pub kind: u32,
     /// The node's namespaced name, NUL-terminated.
     pub name: *const c_char,
@@ -152,26 +174,33 @@ pub struct NodeTable {
     pub summary: *const c_char,
     /// The parameter schema, a RON list of `sous_api::ParamSpec`, NUL-terminated.
     pub params_ron: *const c_char,
-    /// Creates an instance.
-    pub create: CreateFn,
-    /// Frees an instance.
-    pub destroy: DestroyFn,
-    /// Skills and conditions: first tick.
-    pub start: CallFn,
-    /// Skills: a tick; conditions: a check (status Success or Failure).
-    pub tick: CallFn,
-    /// Skills: halt.
-    pub halt: CallFn,
-    /// Monitors: every cycle.
-    pub observe: CallFn,
-    /// Monitors: once per period.
-    pub update: CallFn,
-    /// Monitors: the period.
-    pub period: PeriodFn,
-    /// Skills: the arms they move.
-    pub arms: ArmsFn,
-    /// The last error of an instance.
-    pub last_error: LastErrorFn,
+}
+
+/// What the host tells a node it creates (RON text across the boundary).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct CreateContext {
+    /// The backend the tree runs on.
+    pub backend: sous_api::BackendInfo,
+    /// The folder relative paths resolve against.
+    pub base_dir: std::path::PathBuf,
+    /// The tree's sensor streams, in `StreamId` order.
+    pub streams: Vec<sous_api::StreamInfo>,
+}
+
+/// What an instance tells the host about itself once it is built (RON text across the boundary).
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct InstanceInfo {
+    /// Every blackboard key of the node's own blackboard, in key-id order: records name keys by
+    /// these indices.
+    pub keys: Vec<(String, sous_api::ValueType)>,
+    /// How the node uses them, as it declared.
+    pub uses: Vec<sous_api::KeyUse>,
+    /// Skills: the arms it moves.
+    pub arms: Vec<u32>,
+    /// Monitors: seconds between updates.
+    pub period: Option<f64>,
+    /// Sensors: the stream it publishes.
+    pub stream: Option<sous_api::StreamInfo>,
 }
 
 /// One arm's state, as plain data.
@@ -220,26 +249,20 @@ pub struct CommandPod {
     pub has_gripper: u8,
 }
 
-/// An event posted by a plugin node.
+/// A sensor stream's frames of this cycle, as plain data.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct EventPod {
-    /// UTF-8 name bytes.
-    pub name: [u8; EVENT_NAME_LEN],
-    /// Used length of `name`.
-    pub name_len: u32,
-    /// When (s).
+#[derive(Debug, Clone, Copy)]
+pub struct StreamPod {
+    /// Index of the first frame since the start of the run.
+    pub first_frame: u64,
+    /// Time of the latest frame (s).
     pub t: f64,
-}
-
-impl Default for EventPod {
-    fn default() -> Self {
-        EventPod {
-            name: [0; EVENT_NAME_LEN],
-            name_len: 0,
-            t: 0.0,
-        }
-    }
+    /// Channels interleaved in `samples`.
+    pub channels: u32,
+    /// The samples, valid during the call only.
+    pub samples: *const f64,
+    /// Number of values at `samples`.
+    pub len: usize,
 }
 
 /// What the host passes to every call.
@@ -266,6 +289,15 @@ pub struct TickInput {
     pub audio_len: usize,
     /// Frame index of the first sample.
     pub audio_first_frame: u64,
+    /// The tree's sensor streams, in `StreamId` order, valid during the call only.
+    pub streams: *const StreamPod,
+    /// Number of streams at `streams`.
+    pub stream_count: usize,
+    /// Blackboard values the node declared that changed since its last call: value records
+    /// ([`codec`]), keyed by the node's own key ids. Valid during the call only.
+    pub values: *const u8,
+    /// Bytes at `values`.
+    pub values_len: usize,
 }
 
 impl Default for TickInput {
@@ -281,6 +313,10 @@ impl Default for TickInput {
             audio: std::ptr::null(),
             audio_len: 0,
             audio_first_frame: 0,
+            streams: std::ptr::null(),
+            stream_count: 0,
+            values: std::ptr::null(),
+            values_len: 0,
         }
     }
 }
@@ -295,10 +331,11 @@ pub struct TickOutput {
     pub command_mask: u32,
     /// New commands, by arm.
     pub commands: [CommandPod; MAX_ARMS],
-    /// Events posted.
-    pub event_count: u32,
-    /// The events.
-    pub events: [EventPod; MAX_EVENTS],
+    /// Records the node produced in this call (blackboard writes, events, a sensor frame; see
+    /// [`codec`]), in plugin memory that stays valid until the next call on the same instance.
+    pub records: *const u8,
+    /// Bytes at `records`.
+    pub records_len: usize,
 }
 
 impl Default for TickOutput {
@@ -307,17 +344,71 @@ impl Default for TickOutput {
             status: STATUS_FAILURE,
             command_mask: 0,
             commands: [CommandPod::default(); MAX_ARMS],
-            event_count: 0,
-            events: [EventPod::default(); MAX_EVENTS],
+            records: std::ptr::null(),
+            records_len: 0,
         }
     }
 }
 
+pub mod codec;
 mod convert;
 mod export;
 
 pub use convert::{command_from_pod, command_to_pod, fill_arm_pod, observation_from_input};
-pub use export::{
-    AsCondition, AsMonitor, AsSkill, Instance, PluginNode, StaticTable, Table, create_instance,
-    table_for,
-};
+pub use export::{Plugin, create_from, plugin_entry};
+
+/// Exports a node package as a plugin: the entry symbol and the tables of its node kinds.
+///
+/// ```ignore
+/// sous_plugin_sdk::export_plugin!(my_crate::MyPackage);
+/// ```
+///
+/// The argument is any expression of a type that implements `sous_api::Package`; it is evaluated
+/// once, when the host first loads the library.
+#[macro_export]
+macro_rules! export_plugin {
+    ($package:expr $(,)?) => {
+        const _: () = {
+            static PLUGIN: ::std::sync::OnceLock<$crate::Plugin> = ::std::sync::OnceLock::new();
+
+            #[allow(unsafe_code, reason = "the C signature of PluginTable::create")]
+            unsafe extern "C" fn create(
+                node: u32,
+                config: *const u8,
+                config_len: usize,
+                context: *const u8,
+                context_len: usize,
+                out: *mut *mut ::std::ffi::c_void,
+                err: *mut u8,
+                err_cap: usize,
+                err_len: *mut usize,
+            ) -> i32 {
+                // SAFETY: forwarded verbatim under the same contract.
+                unsafe {
+                    $crate::create_from(
+                        &PLUGIN,
+                        node,
+                        config,
+                        config_len,
+                        context,
+                        context_len,
+                        out,
+                        err,
+                        err_cap,
+                        err_len,
+                    )
+                }
+            }
+
+            /// The plugin's entry point (sous plugin ABI).
+            #[allow(unsafe_code, reason = "the one exported symbol of the plugin ABI")]
+            #[unsafe(no_mangle)]
+            pub extern "C" fn sous_plugin_entry(
+                host_major: u16,
+                host_minor: u16,
+            ) -> *const $crate::PluginTable {
+                $crate::plugin_entry(&PLUGIN, create, host_major, host_minor, || $package)
+            }
+        };
+    };
+}

@@ -3,58 +3,52 @@
 use crate::signal::{Signal, SignalSpec};
 use serde::Deserialize;
 use sous_api::{
-    BuildContext, BuildError, EventKind, Factory, KeyId, Literal, Monitor, MonitorContext,
-    NodeError, NodeKind, NodeSpec, Observation, ParamSpec, ParamType, Value, ValueType,
+    BuildContext, BuildError, EventKind, KeyId, Monitor, MonitorContext, NodeError, Observation,
+    Value, ValueType,
 };
+use sous_derive::NodeParams;
 
-/// The spec.
-pub fn spec() -> NodeSpec {
-    let mut params = SignalSpec::params();
-    params.extend([
-        ParamSpec::required("slope", ParamType::Number { min: Some(0.0), max: None }, "Threshold on the force's rate of change (N/s)."),
-        ParamSpec::required("event", ParamType::Event, "Event posted when the slope rises above the threshold."),
-        ParamSpec::optional(
-            "window",
-            ParamType::Number { min: Some(0.002), max: Some(1.0) },
-            Literal::Number(0.03),
-            "Length of the window the slope is fitted over (s).",
-        ),
-        ParamSpec::optional(
-            "min_force",
-            ParamType::non_negative(),
-            Literal::Number(0.0),
-            "The force change itself must also be above this (N), so noise on a quiet signal never counts.",
-        ),
-        ParamSpec::optional(
-            "holdoff",
-            ParamType::non_negative(),
-            Literal::Number(0.2),
-            "Quiet time after an event (s) before the next can be posted.",
-        ),
-        ParamSpec::omittable("key", ParamType::Key, "Blackboard number where the fitted slope is published (N/s)."),
-    ]);
-    NodeSpec {
-        name: "force.gradient".into(),
-        kind: NodeKind::Monitor,
-        summary: "Post an event when one arm's force (an axis or its magnitude) climbs faster than a slope over a short window.".into(),
-        params,
-    }
-}
+/// The registered name.
+pub const NAME: &str = "force.gradient";
+/// The one-line summary.
+pub const SUMMARY: &str = "Post an event when one arm's force (an axis or its magnitude) climbs faster than a slope over a short window.";
 
-#[derive(Debug, Deserialize)]
+/// The parameters of `force.gradient`.
+#[derive(Debug, Deserialize, NodeParams)]
 #[serde(deny_unknown_fields)]
-struct Params {
-    arm: String,
-    axis: String,
-    sign: String,
-    baseline: f64,
-    slope: f64,
-    event: String,
-    window: f64,
-    min_force: f64,
-    holdoff: f64,
+pub struct Params {
+    /// The arm whose wrench is watched.
+    #[param(arm, default = "knife")]
+    pub arm: String,
+    /// World axis of the force, or `norm` for its magnitude.
+    #[param(choice("x", "y", "z", "norm"), default = "z")]
+    pub axis: String,
+    /// Which push counts: its size (`any`), or only towards +axis or −axis.
+    #[param(choice("any", "positive", "negative"), default = "any")]
+    pub sign: String,
+    /// Seconds at the start of the run over which the force is averaged as the zero (s).
+    #[param(default = 0.05, min = 0.0, max = 10.0)]
+    pub baseline: f64,
+    /// Threshold on the force's rate of change (N/s).
+    #[param(min = 0.0, example = 100.0)]
+    pub slope: f64,
+    /// Event posted when the slope rises above the threshold.
+    #[param(event, example = "hit_board")]
+    pub event: String,
+    /// Length of the window the slope is fitted over (s).
+    #[param(default = 0.03, min = 0.002, max = 1.0)]
+    pub window: f64,
+    /// The force change itself must also be above this (N), so noise on a quiet signal never
+    /// counts.
+    #[param(default = 0.0, min = 0.0)]
+    pub min_force: f64,
+    /// Quiet time after an event (s) before the next can be posted.
+    #[param(default = 0.2, min = 0.0)]
+    pub holdoff: f64,
+    /// Blackboard number where the fitted slope is published (N/s).
+    #[param(key)]
     #[serde(default)]
-    key: Option<String>,
+    pub key: Option<String>,
 }
 
 /// A fixed ring of (t, value) samples: allocated once, when the monitor is built.
@@ -189,9 +183,8 @@ impl Monitor for Gradient {
     }
 }
 
-fn build(config: &str, ctx: &mut BuildContext<'_>) -> Result<Box<dyn Monitor>, BuildError> {
-    let p: Params = ron::from_str(config)
-        .map_err(|e| BuildError::new(format!("force.gradient parameters: {e}")))?;
+/// Builds the monitor from its parameters.
+pub fn build(p: Params, ctx: &mut BuildContext<'_>) -> Result<Gradient, BuildError> {
     let signal = SignalSpec::from_params(&p.arm, &p.axis, &p.sign, p.baseline, ctx)?;
     for (name, v) in [
         ("slope", p.slope),
@@ -210,16 +203,12 @@ fn build(config: &str, ctx: &mut BuildContext<'_>) -> Result<Box<dyn Monitor>, B
         return Err(BuildError::param("window", "`window` must be positive"));
     }
     let key = match &p.key {
-        Some(k) => Some(
-            ctx.blackboard
-                .declare(k, ValueType::Number)
-                .map_err(|e| BuildError::param("key", e.to_string()))?,
-        ),
+        Some(k) => Some(ctx.writes("key", k, ValueType::Number)?),
         None => None,
     };
-    let event = ctx.blackboard.event_kind(&p.event);
-    let rate = ctx.backend.wrench_rate;
-    Ok(Box::new(Gradient::new(
+    let event = ctx.event(&p.event);
+    let rate = ctx.backend().wrench_rate;
+    Ok(Gradient::new(
         signal,
         p.slope,
         p.window,
@@ -228,10 +217,5 @@ fn build(config: &str, ctx: &mut BuildContext<'_>) -> Result<Box<dyn Monitor>, B
         event,
         key,
         rate,
-    )))
-}
-
-/// The factory.
-pub fn factory() -> (NodeSpec, Factory) {
-    (spec(), Factory::Monitor(Box::new(build)))
+    ))
 }

@@ -42,10 +42,8 @@ impl Package for ForcePackage {
         env!("CARGO_PKG_VERSION")
     }
 
-    fn register(&self, registrar: &mut dyn Registrar) -> Result<(), RegisterError> {
-        let (spec, factory) = threshold::factory();
-        registrar.register(spec, factory)?;
-        let (spec, factory) = gradient::factory();
-        registrar.register(spec, factory)
+    fn register(&self, r: &mut dyn Registrar) -> Result<(), RegisterError> {
+        r.monitor(threshold::NAME, threshold::SUMMARY, threshold::build)?;
+        r.monitor(gradient::NAME, gradient::SUMMARY, gradient::build)
     }
 }

@@ -1,7 +1,7 @@
 //! The signal both monitors watch: one arm's force along an axis or in magnitude, relative to a
 //! baseline averaged at the start of the run, sampled once per new wrench estimate.
 
-use sous_api::{BuildContext, BuildError, Literal, Observation, ParamSpec, ParamType};
+use sous_api::{BuildContext, BuildError, Observation};
 
 /// Which part of the force the signal is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -37,40 +37,8 @@ pub struct SignalSpec {
 }
 
 impl SignalSpec {
-    /// The parameters every force monitor shares: arm, axis, sign, baseline.
-    pub fn params() -> Vec<ParamSpec> {
-        vec![
-            ParamSpec::optional(
-                "arm",
-                ParamType::Arm,
-                Literal::Text("knife".into()),
-                "The arm whose wrench is watched.",
-            ),
-            ParamSpec::optional(
-                "axis",
-                ParamType::Choice(vec!["x".into(), "y".into(), "z".into(), "norm".into()]),
-                Literal::Text("z".into()),
-                "World axis of the force, or `norm` for its magnitude.",
-            ),
-            ParamSpec::optional(
-                "sign",
-                ParamType::Choice(vec!["any".into(), "positive".into(), "negative".into()]),
-                Literal::Text("any".into()),
-                "Which push counts: its size (`any`), or only towards +axis or −axis.",
-            ),
-            ParamSpec::optional(
-                "baseline",
-                ParamType::Number {
-                    min: Some(0.0),
-                    max: Some(10.0),
-                },
-                Literal::Number(0.05),
-                "Seconds at the start of the run over which the force is averaged as the zero (s).",
-            ),
-        ]
-    }
-
-    /// Reads the shared parameters (already validated against [`SignalSpec::params`]).
+    /// Reads the parameters every force monitor shares (`arm`, `axis`, `sign`, `baseline`: fields of
+    /// each monitor's parameter struct), already validated against its schema.
     pub fn from_params(
         arm: &str,
         axis: &str,

@@ -3,59 +3,45 @@
 use crate::signal::{Signal, SignalSpec};
 use serde::Deserialize;
 use sous_api::{
-    BuildContext, BuildError, EventKind, Factory, KeyId, Literal, Monitor, MonitorContext,
-    NodeError, NodeKind, NodeSpec, Observation, ParamSpec, ParamType, Value, ValueType,
+    BuildContext, BuildError, EventKind, KeyId, Monitor, MonitorContext, NodeError, Observation,
+    Value, ValueType,
 };
+use sous_derive::NodeParams;
 
-/// The spec.
-pub fn spec() -> NodeSpec {
-    let mut params = SignalSpec::params();
-    params.extend([
-        ParamSpec::required(
-            "above",
-            ParamType::Number {
-                min: Some(0.0),
-                max: None,
-            },
-            "Threshold on the force change (N).",
-        ),
-        ParamSpec::required(
-            "event",
-            ParamType::Event,
-            "Event posted at each rising crossing.",
-        ),
-        ParamSpec::optional(
-            "rearm",
-            ParamType::range(0.0, 1.0),
-            Literal::Number(0.5),
-            "Fraction of the threshold the force must fall below before the next crossing counts.",
-        ),
-        ParamSpec::omittable(
-            "key",
-            ParamType::Key,
-            "Blackboard number where the force change is published (N).",
-        ),
-    ]);
-    NodeSpec {
-        name: "force.threshold".into(),
-        kind: NodeKind::Monitor,
-        summary: "Post an event when one arm's force (an axis or its magnitude, relative to the start) rises above a threshold.".into(),
-        params,
-    }
-}
+/// The registered name.
+pub const NAME: &str = "force.threshold";
+/// The one-line summary.
+pub const SUMMARY: &str = "Post an event when one arm's force (an axis or its magnitude, relative to the start) rises above a threshold.";
 
-#[derive(Debug, Deserialize)]
+/// The parameters of `force.threshold`.
+#[derive(Debug, Deserialize, NodeParams)]
 #[serde(deny_unknown_fields)]
-struct Params {
-    arm: String,
-    axis: String,
-    sign: String,
-    baseline: f64,
-    above: f64,
-    event: String,
-    rearm: f64,
+pub struct Params {
+    /// The arm whose wrench is watched.
+    #[param(arm, default = "knife")]
+    pub arm: String,
+    /// World axis of the force, or `norm` for its magnitude.
+    #[param(choice("x", "y", "z", "norm"), default = "z")]
+    pub axis: String,
+    /// Which push counts: its size (`any`), or only towards +axis or −axis.
+    #[param(choice("any", "positive", "negative"), default = "any")]
+    pub sign: String,
+    /// Seconds at the start of the run over which the force is averaged as the zero (s).
+    #[param(default = 0.05, min = 0.0, max = 10.0)]
+    pub baseline: f64,
+    /// Threshold on the force change (N).
+    #[param(min = 0.0, example = 5.0)]
+    pub above: f64,
+    /// Event posted at each rising crossing.
+    #[param(event, example = "contact_z")]
+    pub event: String,
+    /// Fraction of the threshold the force must fall below before the next crossing counts.
+    #[param(default = 0.5, min = 0.0, max = 1.0)]
+    pub rearm: f64,
+    /// Blackboard number where the force change is published (N).
+    #[param(key)]
     #[serde(default)]
-    key: Option<String>,
+    pub key: Option<String>,
 }
 
 /// The monitor.
@@ -125,9 +111,8 @@ impl Monitor for Threshold {
     }
 }
 
-fn build(config: &str, ctx: &mut BuildContext<'_>) -> Result<Box<dyn Monitor>, BuildError> {
-    let p: Params = ron::from_str(config)
-        .map_err(|e| BuildError::new(format!("force.threshold parameters: {e}")))?;
+/// Builds the monitor from its parameters.
+pub fn build(p: Params, ctx: &mut BuildContext<'_>) -> Result<Threshold, BuildError> {
     let signal = SignalSpec::from_params(&p.arm, &p.axis, &p.sign, p.baseline, ctx)?;
     if !(p.above.is_finite() && p.above > 0.0) {
         return Err(BuildError::param(
@@ -136,20 +121,9 @@ fn build(config: &str, ctx: &mut BuildContext<'_>) -> Result<Box<dyn Monitor>, B
         ));
     }
     let key = match &p.key {
-        Some(k) => Some(
-            ctx.blackboard
-                .declare(k, ValueType::Number)
-                .map_err(|e| BuildError::param("key", e.to_string()))?,
-        ),
+        Some(k) => Some(ctx.writes("key", k, ValueType::Number)?),
         None => None,
     };
-    let event = ctx.blackboard.event_kind(&p.event);
-    Ok(Box::new(Threshold::new(
-        signal, p.above, p.rearm, event, key,
-    )))
-}
-
-/// The factory.
-pub fn factory() -> (NodeSpec, Factory) {
-    (spec(), Factory::Monitor(Box::new(build)))
+    let event = ctx.event(&p.event);
+    Ok(Threshold::new(signal, p.above, p.rearm, event, key))
 }

@@ -37,11 +37,7 @@ fn build(name: &str, params: &str, bb: &mut Blackboard) -> Box<dyn Monitor> {
     let Factory::Monitor(f) = factory else {
         panic!("{name} is not a monitor")
     };
-    let mut ctx = BuildContext {
-        backend: &info,
-        blackboard: bb,
-        base_dir: Path::new("."),
-    };
+    let mut ctx = BuildContext::new(&info, bb, Path::new("."), &[]);
     f(&format!("#![enable(implicit_some)]\n({params})"), &mut ctx).unwrap()
 }
 

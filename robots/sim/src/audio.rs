@@ -9,7 +9,7 @@
 //! of a millisecond and ring the board modes, loud on the under-board microphones.
 
 use crate::cutting::{KNIFE_IMPACT_MASS, KnifeReport, TongReport};
-use crate::rng::Fast;
+use crate::rng::Noise;
 use crate::setup::{EgoNoiseSetup, MicMount, MicSetup, Mode, SimSetup};
 use std::f64::consts::PI;
 
@@ -248,7 +248,7 @@ impl EgoNoise {
     }
 
     #[inline]
-    fn tick(&mut self, rng: &mut Fast) -> f64 {
+    fn tick(&mut self, rng: &mut Noise) -> f64 {
         let c = self.c * self.rot_c - self.s * self.rot_s;
         let s = self.s * self.rot_c + self.c * self.rot_s;
         self.c = c;
@@ -361,7 +361,7 @@ pub struct AudioEngine {
     mains_s: f64,
     mains_rc: f64,
     mains_rs: f64,
-    rng: Fast,
+    rng: Noise,
     last_crackle: f64,
     /// Frames produced so far (per channel).
     pub frames: u64,
@@ -370,7 +370,12 @@ pub struct AudioEngine {
 
 impl AudioEngine {
     /// The engine of `setup`'s microphones; `gains_db` are this episode's per-channel gain offsets.
-    pub fn new(setup: &SimSetup, gains_db: &[f64], ego_levels: [f64; 2], rng: Fast) -> AudioEngine {
+    pub fn new(
+        setup: &SimSetup,
+        gains_db: &[f64],
+        ego_levels: [f64; 2],
+        rng: Noise,
+    ) -> AudioEngine {
         let fs = setup.audio_rate;
         let mut sources = Vec::new();
         let mut fronts = Vec::new();

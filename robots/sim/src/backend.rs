@@ -4,15 +4,15 @@ use crate::arm::{ArmSim, ContactForce};
 use crate::audio::{AcousticInput, AudioEngine};
 use crate::cutting::{KnifeGeom, Scene};
 use crate::food::{FoodInstance, FoodLibrary, FoodSpec};
-use crate::rng::Fast;
+use crate::rng::Noise;
 use crate::setup::{Fault, FaultStream, SimError, SimSetup, ToolKind};
 use crate::wrench::WrenchSensor;
 use nalgebra::{Isometry3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use sous_api::{
-    ARM_JOINTS, ArmCommand, ArmInfo, ArmState, Backend, BackendError, BackendInfo, Capabilities,
-    ClockKind, ContactState, GroundTruth, MicInfo, Observation,
+    ARM_JOINTS, ArmCommand, ArmState, Backend, BackendError, BackendInfo, ContactState,
+    GroundTruth, Observation,
 };
 use std::path::{Path, PathBuf};
 
@@ -115,7 +115,6 @@ impl SimBackend {
         let model = sous_kinematics::RobotModel::from_urdf_file(&urdf)?;
         let dt = 1.0 / setup.control_rate;
         let mut arms = Vec::new();
-        let mut infos = Vec::new();
         let root = model.root().unwrap_or("panda_link0").to_string();
         for a in &setup.arms {
             let chain = model
@@ -133,14 +132,6 @@ impl SimBackend {
                 a.rotational_inertia,
                 width,
             )?;
-            infos.push(ArmInfo {
-                name: a.name.clone(),
-                base: a.base.isometry(),
-                tool: match a.tool {
-                    ToolKind::Knife => "knife".into(),
-                    ToolKind::Tongs => "tongs".into(),
-                },
-            });
             arms.push(arm);
         }
         let food_name = if options.empty_board {
@@ -190,40 +181,13 @@ impl SimBackend {
             0.7 + 0.6 * rng.random::<f64>(),
             0.7 + 0.6 * rng.random::<f64>(),
         ];
-        let audio_rng = Fast::from_rng(&mut rng);
+        let audio_rng = Noise::from_rng(&mut rng);
         let audio = if options.no_audio || setup.mics.is_empty() {
             None
         } else {
             Some(AudioEngine::new(&setup, &gains, ego, audio_rng))
         };
-        let mics = if audio.is_some() {
-            setup
-                .mics
-                .iter()
-                .map(|m| MicInfo {
-                    name: m.name.clone(),
-                })
-                .collect()
-        } else {
-            Vec::new()
-        };
-        let info = BackendInfo {
-            name: "sim".into(),
-            arms: infos,
-            audio_rate: if audio.is_some() {
-                setup.audio_rate
-            } else {
-                0.0
-            },
-            wrench_rate: setup.wrench.rate,
-            control_period: dt,
-            mics,
-            clock: ClockKind::Simulated,
-            capabilities: Capabilities {
-                contact_flags: true,
-                ground_truth: true,
-            },
-        };
+        let info = crate::package::backend_info(&setup, audio.is_some());
         let last_cmd = arms.iter().map(|a| ArmCommand::hold(a.pose)).collect();
         let n = arms.len();
         Ok(SimBackend {

@@ -6,23 +6,22 @@
 //! (optionally hollow), so that a cut-off slice leaves the food shorter and a slice near the end of a
 //! round food is small.
 
-use crate::setup::{SimError, read_ron};
+use crate::setup::SimError;
 use rand::Rng;
-use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
-/// A value with the range an episode draws it from: `(default, min, max)`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Range(pub f64, pub f64, pub f64);
+/// The food file format lives in `sous-food`, which the slicing skill reads too; these are its types
+/// under the names the simulator has always used.
+pub use sous_food::{DmpParams, FoodError, FoodFile as FoodSpec, Material, Range, Shape};
 
-impl Range {
-    /// A fixed value.
-    pub fn fixed(v: f64) -> Range {
-        Range(v, v, v)
-    }
-
+/// Drawing a value of a food file's [`Range`] for one episode.
+pub trait DrawRange {
     /// Draws log-uniformly in `[min, max]` around the default (uniform when min ≤ 0).
-    pub fn draw(&self, rng: &mut impl Rng) -> f64 {
+    fn draw(&self, rng: &mut impl Rng) -> f64;
+}
+
+impl DrawRange for Range {
+    fn draw(&self, rng: &mut impl Rng) -> f64 {
         let Range(_, lo, hi) = *self;
         if hi <= lo {
             return self.0;
@@ -34,234 +33,25 @@ impl Range {
             lo + u * (hi - lo)
         }
     }
-
-    fn valid(&self) -> bool {
-        let Range(d, lo, hi) = *self;
-        d.is_finite() && lo.is_finite() && hi.is_finite() && lo <= hi && d >= lo && d <= hi
-    }
 }
 
-/// Shape and size of a food (mm), lying with its long axis along world x.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub enum Shape {
-    /// A cylinder lying on its side.
-    Cylinder {
-        /// Diameter (mm).
-        diameter: Range,
-        /// Length (mm).
-        length: Range,
-    },
-    /// A cone lying on its side (carrot, jalapeño): diameter falls linearly from the left end (−x) to the
-    /// cut end (+x).
-    Cone {
-        /// Diameter at the thick end (mm).
-        base_diameter: Range,
-        /// Diameter at the thin end (mm).
-        tip_diameter: Range,
-        /// Length (mm).
-        length: Range,
-    },
-    /// An ellipsoid (sphere when all equal).
-    Ellipsoid {
-        /// Length along x (mm).
-        length: Range,
-        /// Width along y (mm).
-        width: Range,
-        /// Height (mm).
-        height: Range,
-    },
-    /// A rectangular block (tofu, bread, cheese).
-    Block {
-        /// Length along x (mm).
-        length: Range,
-        /// Width along y (mm).
-        width: Range,
-        /// Height (mm).
-        height: Range,
-    },
-}
-
-/// The simulator material of a food, per `reference/cutting-physics.md` §2.3.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Material {
-    /// Density (kg/m³).
-    pub density: Range,
-    /// Young's modulus of the flesh (MPa).
-    pub youngs_mpa: Range,
-    /// Poisson's ratio.
-    pub poisson: f64,
-    /// Flesh fracture toughness R (J/m²).
-    pub toughness: Range,
-    /// Skin or rind toughness R_s (J/m²), which sets the initiation force.
-    pub skin_toughness: Range,
-    /// Thickness of the skin or rind (mm); below it the flesh toughness applies.
-    pub skin_thickness: Range,
-    /// Toughness of the rind layer once the skin is broken (J/m²); the flesh toughness when `None`.
-    #[serde(default)]
-    pub rind_toughness: Option<Range>,
-    /// Blade–flesh friction coefficient.
-    pub friction: Range,
-    /// Knife-on-skin friction coefficient.
-    pub skin_friction: Range,
-    /// Crispness 0–1 (fracture acoustic emission rate).
-    pub crispness: f64,
-    /// Loss factor η (contact damping, path attenuation).
-    pub loss_factor: f64,
-    /// Roughness gain of the skin under a scraping knife.
-    pub skin_roughness: f64,
-    /// Membrane tension of a taut skin (N/m), 0 when none.
-    #[serde(default)]
-    pub membrane_tension: f64,
-    /// Wall thickness of a hollow food (mm); solid when `None`.
-    #[serde(default)]
-    pub hollow_wall: Option<Range>,
-    /// Diameter of a rigid stone at the centre (mm), which no knife cuts.
-    #[serde(default)]
-    pub stone_diameter: Option<Range>,
-    /// Young's modulus of a rind or crust that is much stiffer than the flesh (MPa): it sets the hit
-    /// (sound and indentation) until the skin breaks; the flesh modulus when `None`.
-    #[serde(default)]
-    pub skin_youngs_mpa: Option<Range>,
-    /// Whole-body stiffness under a knife (N/mm) where the modulus does not give it (a spongy peel);
-    /// `0.05·E*·width` when `None`.
-    #[serde(default)]
-    pub body_stiffness: Option<Range>,
-    /// Where the values come from (publications, or "estimate").
-    pub sources: String,
-}
-
-/// The slicing DMP parameters of a food (the paper's φ₁ˣ, φ₁ᶻ, cm).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct DmpParams {
-    /// φ₁ˣ: lateral amplitude (cm).
-    pub phi_x: f64,
-    /// φ₁ᶻ: downward height displacement per stroke (cm).
-    pub phi_z: f64,
-    /// Where they come from.
-    pub source: String,
-}
-
-/// One food file.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, rename = "Food")]
-pub struct FoodSpec {
-    /// Class name (the file stem).
-    pub name: String,
-    /// Whether a kitchen knife under the arm's force budget can cut it.
-    pub cuttable: bool,
-    /// Novel classes are kept out of training (the paper's held-out foods).
-    pub novel: bool,
-    /// The fresh class this one is an aged or frozen variant of.
-    #[serde(default)]
-    pub variant_of: Option<String>,
-    /// Shape and size.
-    pub shape: Shape,
-    /// Material.
-    pub material: Material,
-    /// Slicing DMP parameters.
-    pub dmp: DmpParams,
-    /// Free-form notes.
-    #[serde(default)]
-    pub notes: String,
-}
-
-impl FoodSpec {
-    /// Reads and checks a food file.
-    pub fn from_file(path: &Path) -> Result<FoodSpec, SimError> {
-        let spec: FoodSpec = read_ron(path)?;
-        spec.validate(path)?;
-        Ok(spec)
-    }
-
-    /// Checks ranges.
-    pub fn validate(&self, path: &Path) -> Result<(), SimError> {
-        let bad = |message: String| SimError::Invalid {
-            path: path.to_path_buf(),
-            message,
-        };
-        let m = &self.material;
-        let mut ranges = vec![
-            ("density", m.density),
-            ("youngs_mpa", m.youngs_mpa),
-            ("toughness", m.toughness),
-            ("skin_toughness", m.skin_toughness),
-            ("skin_thickness", m.skin_thickness),
-            ("friction", m.friction),
-            ("skin_friction", m.skin_friction),
-        ];
-        if let Some(r) = m.rind_toughness {
-            ranges.push(("rind_toughness", r));
+impl From<FoodError> for SimError {
+    fn from(e: FoodError) -> SimError {
+        match e {
+            FoodError::Io { path, message } => SimError::Io { path, message },
+            FoodError::Syntax {
+                path,
+                line,
+                col,
+                message,
+            } => SimError::Syntax {
+                path,
+                line,
+                col,
+                message,
+            },
+            FoodError::Invalid { path, message } => SimError::Invalid { path, message },
         }
-        if let Some(r) = m.hollow_wall {
-            ranges.push(("hollow_wall", r));
-        }
-        if let Some(r) = m.stone_diameter {
-            ranges.push(("stone_diameter", r));
-        }
-        if let Some(r) = m.skin_youngs_mpa {
-            ranges.push(("skin_youngs_mpa", r));
-        }
-        if let Some(r) = m.body_stiffness {
-            ranges.push(("body_stiffness", r));
-        }
-        match &self.shape {
-            Shape::Cylinder { diameter, length } => {
-                ranges.push(("diameter", *diameter));
-                ranges.push(("length", *length));
-            }
-            Shape::Cone {
-                base_diameter,
-                tip_diameter,
-                length,
-            } => {
-                ranges.push(("base_diameter", *base_diameter));
-                ranges.push(("tip_diameter", *tip_diameter));
-                ranges.push(("length", *length));
-            }
-            Shape::Ellipsoid {
-                length,
-                width,
-                height,
-            }
-            | Shape::Block {
-                length,
-                width,
-                height,
-            } => {
-                ranges.push(("length", *length));
-                ranges.push(("width", *width));
-                ranges.push(("height", *height));
-            }
-        }
-        for (name, r) in ranges {
-            if !r.valid() || r.1 < 0.0 {
-                return Err(bad(format!(
-                    "{name} = ({}, {}, {}) must be (default, min, max) with 0 <= min <= default <= max",
-                    r.0, r.1, r.2
-                )));
-            }
-        }
-        if !(m.poisson >= 0.0 && m.poisson < 0.5) {
-            return Err(bad(format!(
-                "poisson must be in [0, 0.5), got {}",
-                m.poisson
-            )));
-        }
-        if !(0.0..=1.0).contains(&m.crispness)
-            || m.loss_factor.is_nan()
-            || m.loss_factor <= 0.0
-            || m.loss_factor > 1.0
-        {
-            return Err(bad(
-                "crispness must be in [0, 1] and loss_factor in (0, 1]".into()
-            ));
-        }
-        if !(self.dmp.phi_x.is_finite() && self.dmp.phi_z.is_finite()) {
-            return Err(bad("dmp.phi_x and dmp.phi_z must be finite".into()));
-        }
-        Ok(())
     }
 }
 

@@ -34,6 +34,7 @@ mod backend;
 pub mod bench;
 pub mod cutting;
 pub mod food;
+pub mod package;
 pub mod rng;
 pub mod scripted;
 pub mod setup;
@@ -41,4 +42,5 @@ pub mod wrench;
 
 pub use backend::{FoodState, SimBackend, SimOptions};
 pub use food::{FoodInstance, FoodLibrary, FoodSpec};
+pub use package::SimPackage;
 pub use setup::{Fault, FaultStream, SimError, SimSetup};

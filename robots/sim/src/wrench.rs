@@ -6,7 +6,7 @@
 //! reverses, and white noise that grows with tool speed. Sign: the force the environment exerts on the
 //! tool, so pressing down on the board reads +z.
 
-use crate::rng::Fast;
+use crate::rng::Noise;
 use crate::setup::WrenchSetup;
 use nalgebra::{Vector3, Vector6};
 use rand::Rng;
@@ -23,7 +23,7 @@ pub struct WrenchSensor {
     bias_phase: [[f64; ARM_JOINTS]; 6],
     drift: Vector6<f64>,
     payload_error: f64,
-    rng: Fast,
+    rng: Noise,
     /// The latest sample.
     pub sample: Wrench,
     /// Its time.
@@ -63,7 +63,7 @@ impl WrenchSensor {
             bias_phase,
             drift: Vector6::zeros(),
             payload_error,
-            rng: Fast::from_rng(rng),
+            rng: Noise::from_rng(rng),
             sample: Wrench::zeros(),
             sample_t: f64::NEG_INFINITY,
             period: 1.0 / cfg.rate,

@@ -1,36 +1,16 @@
-//! What the motion skills share: parameter parsing, the minimum-jerk profile, commands built from a
+//! What the motion skills share: parameter checks, the minimum-jerk profile, commands built from a
 //! translational stiffness, and reading an arm's state from an observation.
+//!
+//! Each skill declares its parameters as one `#[derive(NodeParams)]` struct; the `arm` and
+//! `stiffness` parameters most of them take are ordinary fields there, with this module's
+//! [`DEFAULT_STIFFNESS`] as the stiffness default.
 
 use nalgebra::{Isometry3, Vector3};
-use serde::de::DeserializeOwned;
 use sous_api::motion::DEFAULT_ROTATIONAL_STIFFNESS;
-use sous_api::{
-    ArmCommand, ArmState, BuildError, Literal, NodeError, Observation, ParamSpec, ParamType,
-    TickContext, Wrench,
-};
+use sous_api::{ArmCommand, ArmState, BuildError, NodeError, Observation, TickContext, Wrench};
 
 /// frankapy's default translational stiffness (N/m), the default of every motion skill.
 pub const DEFAULT_STIFFNESS: f64 = sous_api::motion::DEFAULT_TRANSLATIONAL_STIFFNESS;
-
-/// Deserializes a node's validated parameters, naming the node in the error.
-pub fn parse<T: DeserializeOwned>(node: &str, config: &str) -> Result<T, BuildError> {
-    ron::from_str(config).map_err(|e| BuildError::new(format!("{node} parameters: {e}")))
-}
-
-/// The `arm` parameter, defaulting to `default`.
-pub fn arm_param(default: &str, doc: &str) -> ParamSpec {
-    ParamSpec::optional("arm", ParamType::Arm, Literal::Text(default.into()), doc)
-}
-
-/// The `stiffness` parameter: translational stiffness per world axis.
-pub fn stiffness_param() -> ParamSpec {
-    ParamSpec::optional(
-        "stiffness",
-        ParamType::Vector(3),
-        Literal::Vector(vec![DEFAULT_STIFFNESS; 3]),
-        "Translational impedance stiffness along world x, y, z (N/m).",
-    )
-}
 
 /// Checks a stiffness parameter: finite and positive on every axis.
 pub fn check_stiffness(k: (f64, f64, f64)) -> Result<[f64; 3], BuildError> {

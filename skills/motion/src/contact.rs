@@ -24,15 +24,19 @@
 //! fails there, and the tree takes its recovery branch.
 
 use crate::common::{
-    arm_param, arm_state, check_stiffness, command, mm, parse, positive, set_command,
-    stiffness_param, translated,
+    DEFAULT_STIFFNESS, arm_state, check_stiffness, command, mm, positive, set_command, translated,
 };
 use nalgebra::{Isometry3, Vector3};
 use serde::Deserialize;
 use sous_api::{
-    BuildContext, BuildError, Factory, KeyId, Literal, NodeError, NodeKind, NodeSpec, ParamSpec,
-    ParamType, Skill, Status, TickContext, Value, ValueType,
+    BuildContext, BuildError, KeyId, NodeError, Skill, Status, TickContext, Value, ValueType,
 };
+use sous_derive::NodeParams;
+
+/// The registered name.
+pub const NAME: &str = "motion.move_until_contact";
+/// The one-line summary.
+pub const SUMMARY: &str = "Move along a direction at constant speed until a force threshold (or the robot's contact flag) says contact; fail after a maximum travel.";
 
 /// Largest acceleration of the target while it speeds up (m/s²).
 const RAMP_ACCEL: f64 = 0.5;
@@ -44,86 +48,49 @@ const BASELINE_TAU: f64 = 0.5;
 /// Smallest force change (N) that counts as the onset of a contact.
 const MIN_ONSET: f64 = 0.3;
 
-/// The spec of `motion.move_until_contact`.
-pub fn spec() -> NodeSpec {
-    NodeSpec {
-        name: "motion.move_until_contact".into(),
-        kind: NodeKind::Skill,
-        summary: "Move along a direction at constant speed until a force threshold (or the robot's contact flag) says contact; fail after a maximum travel.".into(),
-        params: vec![
-            arm_param("knife", "The arm to move."),
-            ParamSpec::required(
-                "direction",
-                ParamType::Vector(3),
-                "Direction of motion, world frame (normalised; (0, 0, -1) is down).",
-            ),
-            ParamSpec::optional(
-                "speed",
-                ParamType::Number { min: Some(1e-4), max: Some(0.25) },
-                Literal::Number(0.02),
-                "Speed of the target (m/s).",
-            ),
-            ParamSpec::optional(
-                "thresholds",
-                ParamType::Vector(3),
-                Literal::Vector(vec![5.0, 5.0, 5.0]),
-                "Contact thresholds on the change of the measured force along world x, y, z since the start (N); 0 leaves an axis unwatched.",
-            ),
-            ParamSpec::optional(
-                "max_travel",
-                ParamType::Number { min: Some(1e-4), max: Some(2.0) },
-                Literal::Number(0.1),
-                "Travel of the target (m) after which the skill fails without contact.",
-            ),
-            ParamSpec::optional(
-                "contact_flags",
-                ParamType::Bool,
-                Literal::Bool(true),
-                "Also stop on the robot's own contact flags of the watched axes, on backends that report them.",
-            ),
-            ParamSpec::omittable(
-                "store",
-                ParamType::Key,
-                "Blackboard key where the pose at contact is stored (for `move_to`'s `from_key` and `floor_key`).",
-            ),
-            ParamSpec::optional(
-                "store_at",
-                ParamType::Choice(vec!["onset".into(), "contact".into()]),
-                Literal::Text("onset".into()),
-                "Which pose `store` keeps: where the force began to rise (a soft surface's true place) or where the contact was detected (a hard one's).",
-            ),
-            ParamSpec::omittable(
-                "floor_key",
-                ParamType::Key,
-                "Blackboard key of a stored pose whose height the tool must not reach (the board): the skill fails there.",
-            ),
-            ParamSpec::optional(
-                "floor_margin",
-                ParamType::non_negative(),
-                Literal::Number(0.003),
-                "Distance (m) above the `floor_key` height at which the skill fails.",
-            ),
-            stiffness_param(),
-        ],
-    }
-}
-
-#[derive(Debug, Deserialize)]
+/// The parameters of `motion.move_until_contact`.
+#[derive(Debug, Deserialize, NodeParams)]
 #[serde(deny_unknown_fields)]
-struct Params {
-    arm: String,
-    direction: (f64, f64, f64),
-    speed: f64,
-    thresholds: (f64, f64, f64),
-    max_travel: f64,
-    contact_flags: bool,
+pub struct Params {
+    /// The arm to move.
+    #[param(arm, default = "knife")]
+    pub arm: String,
+    /// Direction of motion, world frame (normalised; (0, 0, -1) is down).
+    #[param(example = (0.0, 0.0, -1.0))]
+    pub direction: (f64, f64, f64),
+    /// Speed of the target (m/s).
+    #[param(default = 0.02, min = 1e-4, max = 0.25)]
+    pub speed: f64,
+    /// Contact thresholds on the change of the measured force along world x, y, z since the start
+    /// (N); 0 leaves an axis unwatched.
+    #[param(default = (5.0, 5.0, 5.0))]
+    pub thresholds: (f64, f64, f64),
+    /// Travel of the target (m) after which the skill fails without contact.
+    #[param(default = 0.1, min = 1e-4, max = 2.0)]
+    pub max_travel: f64,
+    /// Also stop on the robot's own contact flags of the watched axes, on backends that report them.
+    #[param(default = true)]
+    pub contact_flags: bool,
+    /// Blackboard key where the pose at contact is stored (for `move_to`'s `from_key` and
+    /// `floor_key`).
+    #[param(key)]
     #[serde(default)]
-    store: Option<String>,
-    store_at: String,
+    pub store: Option<String>,
+    /// Which pose `store` keeps: where the force began to rise (a soft surface's true place) or where
+    /// the contact was detected (a hard one's).
+    #[param(choice("onset", "contact"), default = "onset")]
+    pub store_at: String,
+    /// Blackboard key of a stored pose whose height the tool must not reach (the board): the skill
+    /// fails there.
+    #[param(key)]
     #[serde(default)]
-    floor_key: Option<String>,
-    floor_margin: f64,
-    stiffness: (f64, f64, f64),
+    pub floor_key: Option<String>,
+    /// Distance (m) above the `floor_key` height at which the skill fails.
+    #[param(default = 0.003, min = 0.0)]
+    pub floor_margin: f64,
+    /// Translational impedance stiffness along world x, y, z (N/m).
+    #[param(default = [DEFAULT_STIFFNESS; 3])]
+    pub stiffness: (f64, f64, f64),
 }
 
 /// The skill.
@@ -341,8 +308,8 @@ impl Skill for MoveUntilContact {
     }
 }
 
-fn build(config: &str, ctx: &mut BuildContext<'_>) -> Result<Box<dyn Skill>, BuildError> {
-    let p: Params = parse("move_until_contact", config)?;
+/// Builds the skill from its parameters.
+pub fn build(p: Params, ctx: &mut BuildContext<'_>) -> Result<MoveUntilContact, BuildError> {
     let arm = ctx.arm("arm", &p.arm)?;
     let d = Vector3::new(p.direction.0, p.direction.1, p.direction.2);
     let n = d.norm();
@@ -366,31 +333,21 @@ fn build(config: &str, ctx: &mut BuildContext<'_>) -> Result<Box<dyn Skill>, Bui
         ));
     }
     let store = match &p.store {
-        Some(k) => Some(
-            ctx.blackboard
-                .declare(k, ValueType::Pose)
-                .map_err(|e| BuildError::param("store", e.to_string()))?,
-        ),
+        Some(k) => Some(ctx.writes("store", k, ValueType::Pose)?),
         None => None,
     };
     let floor = match &p.floor_key {
-        Some(k) => {
-            let id = ctx
-                .blackboard
-                .declare(k, ValueType::Pose)
-                .map_err(|e| BuildError::param("floor_key", e.to_string()))?;
-            Some((id, p.floor_margin))
-        }
+        Some(k) => Some((ctx.reads("floor_key", k, ValueType::Pose)?, p.floor_margin)),
         None => None,
     };
-    Ok(Box::new(MoveUntilContact {
+    Ok(MoveUntilContact {
         arms: [arm],
         arm_name: p.arm.clone(),
         direction: d / n,
         speed: positive("speed", p.speed, "m/s")?,
         thresholds,
         max_travel: positive("max_travel", p.max_travel, "m")?,
-        use_flags: p.contact_flags && ctx.backend.capabilities.contact_flags,
+        use_flags: p.contact_flags && ctx.backend().capabilities.contact_flags,
         store,
         store_onset: p.store_at != "contact",
         floor,
@@ -403,10 +360,5 @@ fn build(config: &str, ctx: &mut BuildContext<'_>) -> Result<Box<dyn Skill>, Bui
         ramp: RampFit::default(),
         t0: 0.0,
         floor_z: None,
-    }))
-}
-
-/// The factory.
-pub fn factory() -> (NodeSpec, Factory) {
-    (spec(), Factory::Skill(Box::new(build)))
+    })
 }

@@ -1,40 +1,30 @@
 //! `motion.hold`: hold the tool still where it is, for a time or until the tree moves on.
 
-use crate::common::{
-    arm_param, arm_state, check_stiffness, command, parse, set_command, stiffness_param,
-};
+use crate::common::{DEFAULT_STIFFNESS, arm_state, check_stiffness, command, set_command};
 use nalgebra::Isometry3;
 use serde::Deserialize;
-use sous_api::{
-    BuildContext, BuildError, Factory, NodeError, NodeKind, NodeSpec, ParamSpec, ParamType, Skill,
-    Status, TickContext,
-};
+use sous_api::{BuildContext, BuildError, NodeError, Skill, Status, TickContext};
+use sous_derive::NodeParams;
 
-/// The spec.
-pub fn spec() -> NodeSpec {
-    NodeSpec {
-        name: "motion.hold".into(),
-        kind: NodeKind::Skill,
-        summary: "Hold the tool still at the pose measured when the skill starts.".into(),
-        params: vec![
-            arm_param("knife", "The arm to hold."),
-            ParamSpec::omittable(
-                "duration",
-                ParamType::non_negative(),
-                "How long to hold (s); without it the skill runs until the tree stops it.",
-            ),
-            stiffness_param(),
-        ],
-    }
-}
+/// The registered name.
+pub const NAME: &str = "motion.hold";
+/// The one-line summary.
+pub const SUMMARY: &str = "Hold the tool still at the pose measured when the skill starts.";
 
-#[derive(Debug, Deserialize)]
+/// The parameters of `motion.hold`.
+#[derive(Debug, Deserialize, NodeParams)]
 #[serde(deny_unknown_fields)]
-struct Params {
-    arm: String,
+pub struct Params {
+    /// The arm to hold.
+    #[param(arm, default = "knife")]
+    pub arm: String,
+    /// How long to hold (s); without it the skill runs until the tree stops it.
+    #[param(min = 0.0)]
     #[serde(default)]
-    duration: Option<f64>,
-    stiffness: (f64, f64, f64),
+    pub duration: Option<f64>,
+    /// Translational impedance stiffness along world x, y, z (N/m).
+    #[param(default = [DEFAULT_STIFFNESS; 3])]
+    pub stiffness: (f64, f64, f64),
 }
 
 /// The skill.
@@ -67,8 +57,8 @@ impl Skill for Hold {
     }
 }
 
-fn build(config: &str, ctx: &mut BuildContext<'_>) -> Result<Box<dyn Skill>, BuildError> {
-    let p: Params = parse("hold", config)?;
+/// Builds the skill from its parameters.
+pub fn build(p: Params, ctx: &mut BuildContext<'_>) -> Result<Hold, BuildError> {
     let arm = ctx.arm("arm", &p.arm)?;
     if let Some(d) = p.duration
         && !(d.is_finite() && d >= 0.0)
@@ -78,16 +68,11 @@ fn build(config: &str, ctx: &mut BuildContext<'_>) -> Result<Box<dyn Skill>, Bui
             "`duration` must be a number of seconds ≥ 0",
         ));
     }
-    Ok(Box::new(Hold {
+    Ok(Hold {
         arms: [arm],
         duration: p.duration,
         stiffness: check_stiffness(p.stiffness)?,
         pose: Isometry3::identity(),
         t0: 0.0,
-    }))
-}
-
-/// The factory.
-pub fn factory() -> (NodeSpec, Factory) {
-    (spec(), Factory::Skill(Box::new(build)))
+    })
 }

@@ -53,19 +53,19 @@ impl Package for MotionPackage {
         env!("CARGO_PKG_VERSION")
     }
 
-    fn register(&self, registrar: &mut dyn Registrar) -> Result<(), RegisterError> {
-        let mut all = vec![
-            contact::factory(),
-            hold::factory(),
-            press::factory(),
-            tong::factory(),
-            reached::factory(),
-            progress::factory(),
-        ];
-        all.extend(moves::factories());
-        for (spec, factory) in all {
-            registrar.register(spec, factory)?;
-        }
-        Ok(())
+    fn register(&self, r: &mut dyn Registrar) -> Result<(), RegisterError> {
+        r.skill(contact::NAME, contact::SUMMARY, contact::build)?;
+        r.skill(hold::NAME, hold::SUMMARY, hold::build)?;
+        r.skill(press::NAME, press::SUMMARY, press::build)?;
+        r.skill(tong::NAME, tong::SUMMARY, tong::build)?;
+        r.condition(reached::NAME, reached::SUMMARY, reached::build)?;
+        r.skill(progress::NAME, progress::SUMMARY, progress::build)?;
+        r.skill(
+            moves::MOVE_RELATIVE,
+            moves::MOVE_RELATIVE_SUMMARY,
+            moves::build_relative,
+        )?;
+        r.skill(moves::MOVE_TO, moves::MOVE_TO_SUMMARY, moves::build_to)?;
+        r.skill(moves::LIFT, moves::LIFT_SUMMARY, moves::build_lift)
     }
 }

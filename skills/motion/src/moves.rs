@@ -9,15 +9,15 @@
 //! (something blocks the way) fails the skill with the distance it is missing.
 
 use crate::common::{
-    arm_param, arm_state, check_stiffness, command, finite_vector, min_jerk, min_jerk_duration, mm,
-    parse, positive, set_command, stiffness_param, translated,
+    DEFAULT_STIFFNESS, arm_state, check_stiffness, command, finite_vector, min_jerk,
+    min_jerk_duration, mm, positive, set_command, translated,
 };
 use nalgebra::{Isometry3, Vector3};
 use serde::Deserialize;
 use sous_api::{
-    BuildContext, BuildError, Factory, KeyId, Literal, NodeError, NodeKind, NodeSpec, ParamSpec,
-    ParamType, Skill, Status, TickContext, Value, ValueType,
+    BuildContext, BuildError, KeyId, NodeError, Skill, Status, TickContext, Value, ValueType,
 };
+use sous_derive::NodeParams;
 
 /// Shortest move (s): a tiny offset still starts and ends smoothly.
 const MIN_DURATION: f64 = 0.1;
@@ -183,48 +183,10 @@ impl Skill for MinJerkMove {
     }
 }
 
-fn timing_params(speed: f64) -> Vec<ParamSpec> {
-    vec![
-        ParamSpec::optional(
-            "speed",
-            ParamType::Number {
-                min: Some(1e-4),
-                max: Some(1.0),
-            },
-            Literal::Number(speed),
-            "Peak speed of the minimum-jerk profile (m/s); sets its duration.",
-        ),
-        ParamSpec::omittable(
-            "duration",
-            ParamType::Number {
-                min: Some(0.01),
-                max: None,
-            },
-            "Duration of the profile (s), instead of deriving it from `speed`.",
-        ),
-        ParamSpec::optional(
-            "tolerance",
-            ParamType::Number {
-                min: Some(1e-5),
-                max: None,
-            },
-            Literal::Number(0.003),
-            "Distance from the goal (m) at which the move has arrived.",
-        ),
-        ParamSpec::optional(
-            "settle",
-            ParamType::non_negative(),
-            Literal::Number(1.0),
-            "Longest wait (s) after the profile for the tool to arrive before the move fails.",
-        ),
-    ]
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
+/// The timing parameters every move takes, as its build function checks them.
+#[derive(Debug, Clone, Copy)]
 struct TimingFields {
     speed: f64,
-    #[serde(default)]
     duration: Option<f64>,
     tolerance: f64,
     settle: f64,
@@ -253,64 +215,54 @@ impl TimingFields {
     }
 }
 
-/// `motion.move_relative`: the spec.
-pub fn move_relative_spec() -> NodeSpec {
-    let mut params = vec![
-        arm_param("knife", "The arm to move."),
-        ParamSpec::optional(
-            "dx",
-            ParamType::NUMBER,
-            Literal::Number(0.0),
-            "Offset along x (m).",
-        ),
-        ParamSpec::optional(
-            "dy",
-            ParamType::NUMBER,
-            Literal::Number(0.0),
-            "Offset along y (m).",
-        ),
-        ParamSpec::optional(
-            "dz",
-            ParamType::NUMBER,
-            Literal::Number(0.0),
-            "Offset along z (m), up in the world frame.",
-        ),
-        ParamSpec::optional(
-            "frame",
-            ParamType::Choice(vec!["world".into(), "tool".into()]),
-            Literal::Text("world".into()),
-            "Axes of the offset: the world's, or the tool's at the start of the move.",
-        ),
-    ];
-    params.extend(timing_params(0.05));
-    params.push(stiffness_param());
-    NodeSpec {
-        name: "motion.move_relative".into(),
-        kind: NodeKind::Skill,
-        summary: "Move the tool by an offset from where it is, along a minimum-jerk profile."
-            .into(),
-        params,
-    }
-}
+/// `motion.move_relative`: the registered name.
+pub const MOVE_RELATIVE: &str = "motion.move_relative";
+/// `motion.move_relative`: the summary.
+pub const MOVE_RELATIVE_SUMMARY: &str =
+    "Move the tool by an offset from where it is, along a minimum-jerk profile.";
 
-#[derive(Debug, Deserialize)]
+/// The parameters of `motion.move_relative`.
+#[derive(Debug, Deserialize, NodeParams)]
 #[serde(deny_unknown_fields)]
-struct RelativeParams {
-    arm: String,
-    dx: f64,
-    dy: f64,
-    dz: f64,
-    frame: String,
-    speed: f64,
+pub struct RelativeParams {
+    /// The arm to move.
+    #[param(arm, default = "knife")]
+    pub arm: String,
+    /// Offset along x (m).
+    #[param(default = 0.0)]
+    pub dx: f64,
+    /// Offset along y (m).
+    #[param(default = 0.0)]
+    pub dy: f64,
+    /// Offset along z (m), up in the world frame.
+    #[param(default = 0.0)]
+    pub dz: f64,
+    /// Axes of the offset: the world's, or the tool's at the start of the move.
+    #[param(choice("world", "tool"), default = "world")]
+    pub frame: String,
+    /// Peak speed of the minimum-jerk profile (m/s); sets its duration.
+    #[param(default = 0.05, min = 1e-4, max = 1.0)]
+    pub speed: f64,
+    /// Duration of the profile (s), instead of deriving it from `speed`.
+    #[param(min = 0.01)]
     #[serde(default)]
-    duration: Option<f64>,
-    tolerance: f64,
-    settle: f64,
-    stiffness: (f64, f64, f64),
+    pub duration: Option<f64>,
+    /// Distance from the goal (m) at which the move has arrived.
+    #[param(default = 0.003, min = 1e-5)]
+    pub tolerance: f64,
+    /// Longest wait (s) after the profile for the tool to arrive before the move fails.
+    #[param(default = 1.0, min = 0.0)]
+    pub settle: f64,
+    /// Translational impedance stiffness along world x, y, z (N/m).
+    #[param(default = [DEFAULT_STIFFNESS; 3])]
+    pub stiffness: (f64, f64, f64),
 }
 
-fn build_relative(config: &str, ctx: &mut BuildContext<'_>) -> Result<Box<dyn Skill>, BuildError> {
-    let p: RelativeParams = parse("move_relative", config)?;
+/// Builds `motion.move_relative` from its parameters.
+pub fn build_relative(
+    p: RelativeParams,
+    ctx: &mut BuildContext<'_>,
+) -> Result<MinJerkMove, BuildError> {
     let arm = ctx.arm("arm", &p.arm)?;
     let offset = finite_vector("dx", (p.dx, p.dy, p.dz))?;
     let goal = match p.frame.as_str() {
@@ -324,97 +276,74 @@ fn build_relative(config: &str, ctx: &mut BuildContext<'_>) -> Result<Box<dyn Sk
         settle: p.settle,
     }
     .check()?;
-    Ok(Box::new(MinJerkMove::new(
+    Ok(MinJerkMove::new(
         arm,
         &p.arm,
         goal,
         timing,
         check_stiffness(p.stiffness)?,
-    )))
+    ))
 }
 
-/// `motion.move_to`: the spec.
-pub fn move_to_spec() -> NodeSpec {
-    let mut params = vec![
-        arm_param("knife", "The arm to move."),
-        ParamSpec::omittable(
-            "position",
-            ParamType::Vector(3),
-            "Goal position of the tool, world frame (m).",
-        ),
-        ParamSpec::omittable(
-            "from_key",
-            ParamType::Key,
-            "Blackboard key of a stored pose (a contact `move_until_contact` stored) to move to instead of `position`.",
-        ),
-        ParamSpec::optional(
-            "dx",
-            ParamType::NUMBER,
-            Literal::Number(0.0),
-            "Added to the goal along x (m).",
-        ),
-        ParamSpec::optional(
-            "dy",
-            ParamType::NUMBER,
-            Literal::Number(0.0),
-            "Added to the goal along y (m).",
-        ),
-        ParamSpec::optional(
-            "dz",
-            ParamType::NUMBER,
-            Literal::Number(0.0),
-            "Added to the goal along z (m).",
-        ),
-        ParamSpec::optional(
-            "axes",
-            ParamType::Choice(vec!["xyz".into(), "xy".into(), "z".into()]),
-            Literal::Text("xyz".into()),
-            "Coordinates of the goal that are used; the others stay where the tool is (`xy` keeps the height, `z` moves straight up or down).",
-        ),
-    ];
-    params.extend(timing_params(0.1));
-    params.push(stiffness_param());
-    NodeSpec {
-        name: "motion.move_to".into(),
-        kind: NodeKind::Skill,
-        summary: "Move the tool to a position (or a stored pose plus an offset) along a minimum-jerk profile, orientation held.".into(),
-        params,
-    }
-}
+/// `motion.move_to`: the registered name.
+pub const MOVE_TO: &str = "motion.move_to";
+/// `motion.move_to`: the summary.
+pub const MOVE_TO_SUMMARY: &str = "Move the tool to a position (or a stored pose plus an offset) along a minimum-jerk profile, orientation held.";
 
-#[derive(Debug, Deserialize)]
+/// The parameters of `motion.move_to`.
+#[derive(Debug, Deserialize, NodeParams)]
 #[serde(deny_unknown_fields)]
-struct ToParams {
-    arm: String,
+pub struct ToParams {
+    /// The arm to move.
+    #[param(arm, default = "knife")]
+    pub arm: String,
+    /// Goal position of the tool, world frame (m).
+    #[param(example = (0.5, 0.0, 0.2))]
     #[serde(default)]
-    position: Option<(f64, f64, f64)>,
+    pub position: Option<(f64, f64, f64)>,
+    /// Blackboard key of a stored pose (a contact `move_until_contact` stored) to move to instead of
+    /// `position`.
+    #[param(key)]
     #[serde(default)]
-    from_key: Option<String>,
-    dx: f64,
-    dy: f64,
-    dz: f64,
-    axes: String,
-    speed: f64,
+    pub from_key: Option<String>,
+    /// Added to the goal along x (m).
+    #[param(default = 0.0)]
+    pub dx: f64,
+    /// Added to the goal along y (m).
+    #[param(default = 0.0)]
+    pub dy: f64,
+    /// Added to the goal along z (m).
+    #[param(default = 0.0)]
+    pub dz: f64,
+    /// Coordinates of the goal that are used; the others stay where the tool is (`xy` keeps the
+    /// height, `z` moves straight up or down).
+    #[param(choice("xyz", "xy", "z"), default = "xyz")]
+    pub axes: String,
+    /// Peak speed of the minimum-jerk profile (m/s); sets its duration.
+    #[param(default = 0.1, min = 1e-4, max = 1.0)]
+    pub speed: f64,
+    /// Duration of the profile (s), instead of deriving it from `speed`.
+    #[param(min = 0.01)]
     #[serde(default)]
-    duration: Option<f64>,
-    tolerance: f64,
-    settle: f64,
-    stiffness: (f64, f64, f64),
+    pub duration: Option<f64>,
+    /// Distance from the goal (m) at which the move has arrived.
+    #[param(default = 0.003, min = 1e-5)]
+    pub tolerance: f64,
+    /// Longest wait (s) after the profile for the tool to arrive before the move fails.
+    #[param(default = 1.0, min = 0.0)]
+    pub settle: f64,
+    /// Translational impedance stiffness along world x, y, z (N/m).
+    #[param(default = [DEFAULT_STIFFNESS; 3])]
+    pub stiffness: (f64, f64, f64),
 }
 
-fn build_to(config: &str, ctx: &mut BuildContext<'_>) -> Result<Box<dyn Skill>, BuildError> {
-    let p: ToParams = parse("move_to", config)?;
+/// Builds `motion.move_to` from its parameters.
+pub fn build_to(p: ToParams, ctx: &mut BuildContext<'_>) -> Result<MinJerkMove, BuildError> {
     let arm = ctx.arm("arm", &p.arm)?;
     let offset = finite_vector("dx", (p.dx, p.dy, p.dz))?;
     let goal = match (p.position, &p.from_key) {
         (Some(pos), None) => Goal::Absolute(finite_vector("position", pos)? + offset),
-        (None, Some(key)) => {
-            let id = ctx
-                .blackboard
-                .declare(key, ValueType::Pose)
-                .map_err(|e| BuildError::param("from_key", e.to_string()))?;
-            Goal::Stored(id, offset)
-        }
+        (None, Some(key)) => Goal::Stored(ctx.reads("from_key", key, ValueType::Pose)?, offset),
         (Some(_), Some(_)) => {
             return Err(BuildError::param(
                 "from_key",
@@ -439,50 +368,45 @@ fn build_to(config: &str, ctx: &mut BuildContext<'_>) -> Result<Box<dyn Skill>, 
         settle: p.settle,
     }
     .check()?;
-    Ok(Box::new(
-        MinJerkMove::new(arm, &p.arm, goal, timing, check_stiffness(p.stiffness)?).with_axes(axes),
-    ))
+    Ok(MinJerkMove::new(arm, &p.arm, goal, timing, check_stiffness(p.stiffness)?).with_axes(axes))
 }
 
-/// `motion.lift`: the spec.
-pub fn lift_spec() -> NodeSpec {
-    let mut params = vec![
-        arm_param("knife", "The arm to lift."),
-        ParamSpec::optional(
-            "height",
-            ParamType::Number {
-                min: Some(0.0),
-                max: Some(1.0),
-            },
-            Literal::Number(0.02),
-            "How far to lift the tool, straight up (m).",
-        ),
-    ];
-    params.extend(timing_params(0.05));
-    params.push(stiffness_param());
-    NodeSpec {
-        name: "motion.lift".into(),
-        kind: NodeKind::Skill,
-        summary: "Lift the tool straight up by a height, along a minimum-jerk profile.".into(),
-        params,
-    }
-}
+/// `motion.lift`: the registered name.
+pub const LIFT: &str = "motion.lift";
+/// `motion.lift`: the summary.
+pub const LIFT_SUMMARY: &str =
+    "Lift the tool straight up by a height, along a minimum-jerk profile.";
 
-#[derive(Debug, Deserialize)]
+/// The parameters of `motion.lift`.
+#[derive(Debug, Deserialize, NodeParams)]
 #[serde(deny_unknown_fields)]
-struct LiftParams {
-    arm: String,
-    height: f64,
-    speed: f64,
+pub struct LiftParams {
+    /// The arm to lift.
+    #[param(arm, default = "knife")]
+    pub arm: String,
+    /// How far to lift the tool, straight up (m).
+    #[param(default = 0.02, min = 0.0, max = 1.0)]
+    pub height: f64,
+    /// Peak speed of the minimum-jerk profile (m/s); sets its duration.
+    #[param(default = 0.05, min = 1e-4, max = 1.0)]
+    pub speed: f64,
+    /// Duration of the profile (s), instead of deriving it from `speed`.
+    #[param(min = 0.01)]
     #[serde(default)]
-    duration: Option<f64>,
-    tolerance: f64,
-    settle: f64,
-    stiffness: (f64, f64, f64),
+    pub duration: Option<f64>,
+    /// Distance from the goal (m) at which the move has arrived.
+    #[param(default = 0.003, min = 1e-5)]
+    pub tolerance: f64,
+    /// Longest wait (s) after the profile for the tool to arrive before the move fails.
+    #[param(default = 1.0, min = 0.0)]
+    pub settle: f64,
+    /// Translational impedance stiffness along world x, y, z (N/m).
+    #[param(default = [DEFAULT_STIFFNESS; 3])]
+    pub stiffness: (f64, f64, f64),
 }
 
-fn build_lift(config: &str, ctx: &mut BuildContext<'_>) -> Result<Box<dyn Skill>, BuildError> {
-    let p: LiftParams = parse("lift", config)?;
+/// Builds `motion.lift` from its parameters.
+pub fn build_lift(p: LiftParams, ctx: &mut BuildContext<'_>) -> Result<MinJerkMove, BuildError> {
     let arm = ctx.arm("arm", &p.arm)?;
     if !(p.height.is_finite() && p.height >= 0.0) {
         return Err(BuildError::param(
@@ -498,23 +422,11 @@ fn build_lift(config: &str, ctx: &mut BuildContext<'_>) -> Result<Box<dyn Skill>
     }
     .check()?;
     let goal = Goal::RelativeWorld(Vector3::new(0.0, 0.0, p.height));
-    Ok(Box::new(MinJerkMove::new(
+    Ok(MinJerkMove::new(
         arm,
         &p.arm,
         goal,
         timing,
         check_stiffness(p.stiffness)?,
-    )))
-}
-
-/// The factories of the three moves.
-pub fn factories() -> Vec<(NodeSpec, Factory)> {
-    vec![
-        (
-            move_relative_spec(),
-            Factory::Skill(Box::new(build_relative)),
-        ),
-        (move_to_spec(), Factory::Skill(Box::new(build_to))),
-        (lift_spec(), Factory::Skill(Box::new(build_lift))),
-    ]
+    ))
 }

@@ -8,74 +8,44 @@
 //! with this knife, and the tree should stop rather than push harder.
 
 use crate::common::{
-    arm_param, arm_state, check_stiffness, command, finite_vector, mm, parse, positive,
-    set_command, translated,
+    arm_state, check_stiffness, command, finite_vector, mm, positive, set_command, translated,
 };
 use nalgebra::{Isometry3, Vector3};
 use serde::Deserialize;
-use sous_api::{
-    BuildContext, BuildError, Factory, Literal, NodeError, NodeKind, NodeSpec, ParamSpec,
-    ParamType, Skill, Status, TickContext,
-};
+use sous_api::{BuildContext, BuildError, NodeError, Skill, Status, TickContext};
+use sous_derive::NodeParams;
 
-/// The spec.
-pub fn spec() -> NodeSpec {
-    NodeSpec {
-        name: "motion.press".into(),
-        kind: NodeKind::Skill,
-        summary: "Press along a direction with a force that grows to a limit; succeed when the tool sinks in, fail when it does not give.".into(),
-        params: vec![
-            arm_param("knife", "The arm that presses."),
-            ParamSpec::optional(
-                "direction",
-                ParamType::Vector(3),
-                Literal::Vector(vec![0.0, 0.0, -1.0]),
-                "Direction of the push, world frame (normalised).",
-            ),
-            ParamSpec::optional(
-                "force",
-                ParamType::Number { min: Some(0.1), max: None },
-                Literal::Number(30.0),
-                "Largest pushing force (N); keep it below the robot's safety limit.",
-            ),
-            ParamSpec::optional(
-                "rate",
-                ParamType::Number { min: Some(0.1), max: None },
-                Literal::Number(20.0),
-                "How fast the force grows (N/s).",
-            ),
-            ParamSpec::optional(
-                "advance",
-                ParamType::Number { min: Some(1e-4), max: None },
-                Literal::Number(0.005),
-                "Travel along the direction (m) at which the tool has sunk in.",
-            ),
-            ParamSpec::optional(
-                "dwell",
-                ParamType::non_negative(),
-                Literal::Number(1.0),
-                "How long the full force is held (s) before the skill gives up.",
-            ),
-            ParamSpec::optional(
-                "stiffness",
-                ParamType::Vector(3),
-                Literal::Vector(vec![2000.0, 2000.0, 600.0]),
-                "Translational stiffness along world x, y, z (N/m); stiff across the push keeps the tool in place.",
-            ),
-        ],
-    }
-}
+/// The registered name.
+pub const NAME: &str = "motion.press";
+/// The one-line summary.
+pub const SUMMARY: &str = "Press along a direction with a force that grows to a limit; succeed when the tool sinks in, fail when it does not give.";
 
-#[derive(Debug, Deserialize)]
+/// The parameters of `motion.press`.
+#[derive(Debug, Deserialize, NodeParams)]
 #[serde(deny_unknown_fields)]
-struct Params {
-    arm: String,
-    direction: (f64, f64, f64),
-    force: f64,
-    rate: f64,
-    advance: f64,
-    dwell: f64,
-    stiffness: (f64, f64, f64),
+pub struct Params {
+    /// The arm that presses.
+    #[param(arm, default = "knife")]
+    pub arm: String,
+    /// Direction of the push, world frame (normalised).
+    #[param(default = (0.0, 0.0, -1.0))]
+    pub direction: (f64, f64, f64),
+    /// Largest pushing force (N); keep it below the robot's safety limit.
+    #[param(default = 30.0, min = 0.1)]
+    pub force: f64,
+    /// How fast the force grows (N/s).
+    #[param(default = 20.0, min = 0.1)]
+    pub rate: f64,
+    /// Travel along the direction (m) at which the tool has sunk in.
+    #[param(default = 0.005, min = 1e-4)]
+    pub advance: f64,
+    /// How long the full force is held (s) before the skill gives up.
+    #[param(default = 1.0, min = 0.0)]
+    pub dwell: f64,
+    /// Translational stiffness along world x, y, z (N/m); stiff across the push keeps the tool in
+    /// place.
+    #[param(default = (2000.0, 2000.0, 600.0))]
+    pub stiffness: (f64, f64, f64),
 }
 
 /// The skill.
@@ -144,8 +114,8 @@ impl Skill for Press {
     }
 }
 
-fn build(config: &str, ctx: &mut BuildContext<'_>) -> Result<Box<dyn Skill>, BuildError> {
-    let p: Params = parse("press", config)?;
+/// Builds the skill from its parameters.
+pub fn build(p: Params, ctx: &mut BuildContext<'_>) -> Result<Press, BuildError> {
     let arm = ctx.arm("arm", &p.arm)?;
     let d = finite_vector("direction", p.direction)?;
     let n = d.norm();
@@ -161,7 +131,7 @@ fn build(config: &str, ctx: &mut BuildContext<'_>) -> Result<Box<dyn Skill>, Bui
             "`dwell` must be a number of seconds ≥ 0",
         ));
     }
-    Ok(Box::new(Press {
+    Ok(Press {
         arms: [arm],
         arm_name: p.arm.clone(),
         direction: d / n,
@@ -172,10 +142,5 @@ fn build(config: &str, ctx: &mut BuildContext<'_>) -> Result<Box<dyn Skill>, Bui
         stiffness: check_stiffness(p.stiffness)?,
         start: Isometry3::identity(),
         t0: 0.0,
-    }))
-}
-
-/// The factory.
-pub fn factory() -> (NodeSpec, Factory) {
-    (spec(), Factory::Skill(Box::new(build)))
+    })
 }

@@ -7,65 +7,39 @@
 //! Skill("progress", …)])`, it turns a stall or an overload into a failure the tree can recover from,
 //! and whose reason the run reports.
 
-use crate::common::{arm_param, arm_state, finite_vector, mm, parse, positive};
+use crate::common::{arm_state, finite_vector, mm, positive};
 use nalgebra::Vector3;
 use serde::Deserialize;
-use sous_api::{
-    BuildContext, BuildError, Factory, Literal, NodeError, NodeKind, NodeSpec, ParamSpec,
-    ParamType, Skill, Status, TickContext,
-};
+use sous_api::{BuildContext, BuildError, NodeError, Skill, Status, TickContext};
+use sous_derive::NodeParams;
 
-/// The spec.
-pub fn spec() -> NodeSpec {
-    NodeSpec {
-        name: "motion.progress".into(),
-        kind: NodeKind::Skill,
-        summary: "Watch an arm that another skill moves: fail when its tool stops advancing along a direction, or when its force rises past a limit.".into(),
-        params: vec![
-            arm_param("knife", "The arm watched."),
-            ParamSpec::optional(
-                "direction",
-                ParamType::Vector(3),
-                Literal::Vector(vec![0.0, 0.0, -1.0]),
-                "Direction the tool should advance along, world frame (normalised).",
-            ),
-            ParamSpec::optional(
-                "distance",
-                ParamType::Number { min: Some(1e-5), max: None },
-                Literal::Number(0.002),
-                "Least advance (m) in every window.",
-            ),
-            ParamSpec::optional(
-                "window",
-                ParamType::Number { min: Some(0.01), max: None },
-                Literal::Number(6.0),
-                "Length of a window (s).",
-            ),
-            ParamSpec::optional(
-                "max_force",
-                ParamType::Number { min: Some(0.1), max: None },
-                Literal::Number(35.0),
-                "Largest rise of the force's magnitude above its level at the start (N).",
-            ),
-            ParamSpec::optional(
-                "doing",
-                ParamType::Text,
-                Literal::Text("cutting".into()),
-                "What the watched skill does, for the messages (`cutting`, `chopping`).",
-            ),
-        ],
-    }
-}
+/// The registered name.
+pub const NAME: &str = "motion.progress";
+/// The one-line summary.
+pub const SUMMARY: &str = "Watch an arm that another skill moves: fail when its tool stops advancing along a direction, or when its force rises past a limit.";
 
-#[derive(Debug, Deserialize)]
+/// The parameters of `motion.progress`.
+#[derive(Debug, Deserialize, NodeParams)]
 #[serde(deny_unknown_fields)]
-struct Params {
-    arm: String,
-    direction: (f64, f64, f64),
-    distance: f64,
-    window: f64,
-    max_force: f64,
-    doing: String,
+pub struct Params {
+    /// The arm watched.
+    #[param(arm, default = "knife")]
+    pub arm: String,
+    /// Direction the tool should advance along, world frame (normalised).
+    #[param(default = (0.0, 0.0, -1.0))]
+    pub direction: (f64, f64, f64),
+    /// Least advance (m) in every window.
+    #[param(default = 0.002, min = 1e-5)]
+    pub distance: f64,
+    /// Length of a window (s).
+    #[param(default = 6.0, min = 0.01)]
+    pub window: f64,
+    /// Largest rise of the force's magnitude above its level at the start (N).
+    #[param(default = 35.0, min = 0.1)]
+    pub max_force: f64,
+    /// What the watched skill does, for the messages (`cutting`, `chopping`).
+    #[param(default = "cutting")]
+    pub doing: String,
 }
 
 /// The watchdog.
@@ -118,8 +92,8 @@ impl Skill for Progress {
     }
 }
 
-fn build(config: &str, ctx: &mut BuildContext<'_>) -> Result<Box<dyn Skill>, BuildError> {
-    let p: Params = parse("progress", config)?;
+/// Builds the watchdog from its parameters.
+pub fn build(p: Params, ctx: &mut BuildContext<'_>) -> Result<Progress, BuildError> {
     let arm = ctx.arm("arm", &p.arm)?;
     let d = finite_vector("direction", p.direction)?;
     let n = d.norm();
@@ -129,7 +103,7 @@ fn build(config: &str, ctx: &mut BuildContext<'_>) -> Result<Box<dyn Skill>, Bui
             "`direction` must be a non-zero vector",
         ));
     }
-    Ok(Box::new(Progress {
+    Ok(Progress {
         arm,
         arm_name: p.arm.clone(),
         direction: d / n,
@@ -139,10 +113,5 @@ fn build(config: &str, ctx: &mut BuildContext<'_>) -> Result<Box<dyn Skill>, Bui
         doing: p.doing,
         baseline: Vector3::zeros(),
         window_start: (0.0, 0.0),
-    }))
-}
-
-/// The factory.
-pub fn factory() -> (NodeSpec, Factory) {
-    (spec(), Factory::Skill(Box::new(build)))
+    })
 }

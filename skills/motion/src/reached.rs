@@ -5,48 +5,32 @@
 //! "hit_board")), Condition("below", (key: "board", margin: 0.002))]))` stops slicing when a monitor
 //! hears the board or when the edge is down there, whichever comes first.
 
-use crate::common::{arm_state, parse};
+use crate::common::arm_state;
 use serde::Deserialize;
 use sous_api::{
-    BuildContext, BuildError, Condition, Factory, KeyId, Literal, NodeError, NodeKind, NodeSpec,
-    ParamSpec, ParamType, TickContext, Value, ValueType,
+    BuildContext, BuildError, Condition, KeyId, NodeError, TickContext, Value, ValueType,
 };
+use sous_derive::NodeParams;
 
-/// The spec.
-pub fn spec() -> NodeSpec {
-    NodeSpec {
-        name: "motion.below".into(),
-        kind: NodeKind::Condition,
-        summary: "True when the tool is at or below the height of a stored pose plus a margin."
-            .into(),
-        params: vec![
-            ParamSpec::optional(
-                "arm",
-                ParamType::Arm,
-                Literal::Text("knife".into()),
-                "The arm whose tool is checked.",
-            ),
-            ParamSpec::required(
-                "key",
-                ParamType::Key,
-                "Blackboard key of the stored pose (the board).",
-            ),
-            ParamSpec::optional(
-                "margin",
-                ParamType::NUMBER,
-                Literal::Number(0.002),
-                "Height above the stored pose (m) that counts as reached.",
-            ),
-        ],
-    }
-}
+/// The registered name.
+pub const NAME: &str = "motion.below";
+/// The one-line summary.
+pub const SUMMARY: &str =
+    "True when the tool is at or below the height of a stored pose plus a margin.";
 
-#[derive(Debug, Deserialize)]
+/// The parameters of `motion.below`.
+#[derive(Debug, Deserialize, NodeParams)]
 #[serde(deny_unknown_fields)]
-struct Params {
-    arm: String,
-    key: String,
-    margin: f64,
+pub struct Params {
+    /// The arm whose tool is checked.
+    #[param(arm, default = "knife")]
+    pub arm: String,
+    /// Blackboard key of the stored pose (the board).
+    #[param(key, example = "board")]
+    pub key: String,
+    /// Height above the stored pose (m) that counts as reached.
+    #[param(default = 0.002)]
+    pub margin: f64,
 }
 
 /// The condition.
@@ -68,8 +52,8 @@ impl Condition for Below {
     }
 }
 
-fn build(config: &str, ctx: &mut BuildContext<'_>) -> Result<Box<dyn Condition>, BuildError> {
-    let p: Params = parse("below", config)?;
+/// Builds the condition from its parameters.
+pub fn build(p: Params, ctx: &mut BuildContext<'_>) -> Result<Below, BuildError> {
     let arm = ctx.arm("arm", &p.arm)?;
     if !p.margin.is_finite() {
         return Err(BuildError::param(
@@ -77,18 +61,10 @@ fn build(config: &str, ctx: &mut BuildContext<'_>) -> Result<Box<dyn Condition>,
             "`margin` must be a finite number of metres",
         ));
     }
-    let key = ctx
-        .blackboard
-        .declare(&p.key, ValueType::Pose)
-        .map_err(|e| BuildError::param("key", e.to_string()))?;
-    Ok(Box::new(Below {
+    let key = ctx.reads("key", &p.key, ValueType::Pose)?;
+    Ok(Below {
         arm,
         key,
         margin: p.margin,
-    }))
-}
-
-/// The factory.
-pub fn factory() -> (NodeSpec, Factory) {
-    (spec(), Factory::Condition(Box::new(build)))
+    })
 }

@@ -9,15 +9,15 @@
 //! the cutting ends; halted, the tong arm holds still where it is.
 
 use crate::common::{
-    arm_param, arm_state, command, finite_vector, min_jerk, min_jerk_duration, mm, parse, positive,
-    translated,
+    arm_state, command, finite_vector, min_jerk, min_jerk_duration, mm, positive, translated,
 };
 use nalgebra::{Isometry3, Vector3};
 use serde::Deserialize;
 use sous_api::{
-    BuildContext, BuildError, Factory, GripperCommand, KeyId, Literal, NodeError, NodeKind,
-    NodeSpec, ParamSpec, ParamType, Skill, Status, TickContext, Value, ValueType,
+    BuildContext, BuildError, GripperCommand, KeyId, NodeError, Skill, Status, TickContext, Value,
+    ValueType,
 };
+use sous_derive::NodeParams;
 
 /// How long the pressing force takes to build up (s).
 const PRESS_RAMP: f64 = 0.3;
@@ -26,70 +26,39 @@ const CONTACT_FORCE: f64 = 2.0;
 /// Longest wait (s) after the approach profile for the tongs to arrive above the food.
 const APPROACH_SETTLE: f64 = 2.0;
 
-/// The spec.
-pub fn spec() -> NodeSpec {
-    NodeSpec {
-        name: "motion.tong_hold".into(),
-        kind: NodeKind::Skill,
-        summary: "Move the tongs above the food, down until they touch it, then close and press it onto the board until halted.".into(),
-        params: vec![
-            arm_param("tong", "The arm holding the tongs."),
-            ParamSpec::required(
-                "above",
-                ParamType::Vector(3),
-                "Point above the food where the descent starts, world frame (m).",
-            ),
-            ParamSpec::optional(
-                "force",
-                ParamType::range(0.0, 40.0),
-                Literal::Number(8.0),
-                "Downward pressing force once on the food (N).",
-            ),
-            ParamSpec::optional(
-                "squeeze",
-                ParamType::non_negative(),
-                Literal::Number(10.0),
-                "Gripping force of the tongs' jaws (N); 0 presses without closing them.",
-            ),
-            ParamSpec::optional(
-                "speed",
-                ParamType::Number { min: Some(1e-3), max: Some(0.25) },
-                Literal::Number(0.1),
-                "Peak speed of the move above the food (m/s).",
-            ),
-            ParamSpec::optional(
-                "descent_speed",
-                ParamType::Number { min: Some(1e-3), max: Some(0.1) },
-                Literal::Number(0.02),
-                "Speed of the descent onto the food (m/s).",
-            ),
-            ParamSpec::optional(
-                "max_travel",
-                ParamType::Number { min: Some(1e-3), max: Some(1.0) },
-                Literal::Number(0.12),
-                "Descent (m) after which the skill fails without touching the food.",
-            ),
-            ParamSpec::optional(
-                "held_key",
-                ParamType::Key,
-                Literal::Text("food_held".into()),
-                "Blackboard key set to true once the tongs press the food at full force.",
-            ),
-        ],
-    }
-}
+/// The registered name.
+pub const NAME: &str = "motion.tong_hold";
+/// The one-line summary.
+pub const SUMMARY: &str = "Move the tongs above the food, down until they touch it, then close and press it onto the board until halted.";
 
-#[derive(Debug, Deserialize)]
+/// The parameters of `motion.tong_hold`.
+#[derive(Debug, Deserialize, NodeParams)]
 #[serde(deny_unknown_fields)]
-struct Params {
-    arm: String,
-    above: (f64, f64, f64),
-    force: f64,
-    squeeze: f64,
-    speed: f64,
-    descent_speed: f64,
-    max_travel: f64,
-    held_key: String,
+pub struct Params {
+    /// The arm holding the tongs.
+    #[param(arm, default = "tong")]
+    pub arm: String,
+    /// Point above the food where the descent starts, world frame (m).
+    #[param(example = (0.5, 0.3, 0.2))]
+    pub above: (f64, f64, f64),
+    /// Downward pressing force once on the food (N).
+    #[param(default = 8.0, min = 0.0, max = 40.0)]
+    pub force: f64,
+    /// Gripping force of the tongs' jaws (N); 0 presses without closing them.
+    #[param(default = 10.0, min = 0.0)]
+    pub squeeze: f64,
+    /// Peak speed of the move above the food (m/s).
+    #[param(default = 0.1, min = 1e-3, max = 0.25)]
+    pub speed: f64,
+    /// Speed of the descent onto the food (m/s).
+    #[param(default = 0.02, min = 1e-3, max = 0.1)]
+    pub descent_speed: f64,
+    /// Descent (m) after which the skill fails without touching the food.
+    #[param(default = 0.12, min = 1e-3, max = 1.0)]
+    pub max_travel: f64,
+    /// Blackboard key set to true once the tongs press the food at full force.
+    #[param(key, default = "food_held")]
+    pub held_key: String,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -233,13 +202,10 @@ impl Skill for TongHold {
     }
 }
 
-fn build(config: &str, ctx: &mut BuildContext<'_>) -> Result<Box<dyn Skill>, BuildError> {
-    let p: Params = parse("tong_hold", config)?;
+/// Builds the skill from its parameters.
+pub fn build(p: Params, ctx: &mut BuildContext<'_>) -> Result<TongHold, BuildError> {
     let arm = ctx.arm("arm", &p.arm)?;
-    let held = ctx
-        .blackboard
-        .declare(&p.held_key, ValueType::Bool)
-        .map_err(|e| BuildError::param("held_key", e.to_string()))?;
+    let held = ctx.writes("held_key", &p.held_key, ValueType::Bool)?;
     if !(p.force.is_finite() && p.force >= 0.0) {
         return Err(BuildError::param(
             "force",
@@ -252,7 +218,7 @@ fn build(config: &str, ctx: &mut BuildContext<'_>) -> Result<Box<dyn Skill>, Bui
             "`squeeze` must be a number of newtons ≥ 0",
         ));
     }
-    Ok(Box::new(TongHold {
+    Ok(TongHold {
         arms: [arm],
         above: finite_vector("above", p.above)?,
         force: p.force,
@@ -266,10 +232,5 @@ fn build(config: &str, ctx: &mut BuildContext<'_>) -> Result<Box<dyn Skill>, Bui
             t0: 0.0,
             duration: 1.0,
         },
-    }))
-}
-
-/// The factory.
-pub fn factory() -> (NodeSpec, Factory) {
-    (spec(), Factory::Skill(Box::new(build)))
+    })
 }

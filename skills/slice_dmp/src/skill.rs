@@ -6,17 +6,19 @@
 //! (is: "hit_board")))`), or succeeds after `strokes` strokes when that parameter is positive.
 //!
 //! The features φ come, from weakest to strongest, from the DMP file's fitted values, from a food file
-//! (`phi_from`), from the node's own `phi_x`/`phi_z`, and at run time from the blackboard key `phi_key`
-//! (a vector `[phi_x, phi_z]`, where FoodNet writes them). A value that appears on the blackboard while
+//! (`phi_from`, its `dmp.phi_x` and `dmp.phi_z`, read with `sous-food`), from the node's own
+//! `phi_x`/`phi_z`, and at run time from the blackboard key `phi_key` (a vector `[phi_x, phi_z]`,
+//! where FoodNet writes them). A value that appears on the blackboard while
 //! the skill runs takes effect at the next stroke.
 
 use nalgebra::{Isometry3, Vector3};
 use serde::Deserialize;
 use sous_api::{
-    ArmCommand, BuildContext, BuildError, Factory, KeyId, Literal, NodeError, NodeKind, NodeSpec,
-    Package, ParamSpec, ParamType, RegisterError, Registrar, Skill, Status, TickContext, Value,
-    ValueType,
+    ArmCommand, BuildContext, BuildError, KeyId, NodeError, Package, RegisterError, Registrar,
+    Skill, Status, TickContext, Value, ValueType,
 };
+use sous_derive::NodeParams;
+use sous_food::FoodFile;
 
 use crate::dmp::{Phi, SliceDmp};
 use crate::rollout::StrokeChain;
@@ -25,196 +27,56 @@ use crate::rollout::StrokeChain;
 pub const NODE_NAME: &str = "dmp.slice_dmp";
 /// The package trees `require` for it.
 pub const PACKAGE_ID: &str = "sous.dmp";
+/// The one-line summary.
+pub const SUMMARY: &str =
+    "Slice with the paper's DMP, stroke after stroke, adapted to the food by phi_x and phi_z.";
 /// The DMP the skill uses unless told otherwise.
 pub const DEFAULT_DMP: &str = "skills/slice_dmp/stroke.dmp.ron";
 /// The blackboard key the skill reads φ from unless told otherwise.
 pub const DEFAULT_PHI_KEY: &str = "phi";
 
-/// The node description: name, summary and parameters.
-pub fn spec() -> NodeSpec {
-    NodeSpec {
-        name: NODE_NAME.into(),
-        kind: NodeKind::Skill,
-        summary: "Slice with the paper's DMP, stroke after stroke, adapted to the food by phi_x and phi_z."
-            .into(),
-        params: vec![
-            ParamSpec::optional(
-                "arm",
-                ParamType::Arm,
-                Literal::Text("knife".into()),
-                "The arm holding the knife.",
-            ),
-            ParamSpec::optional(
-                "dmp",
-                ParamType::Path,
-                Literal::Text(DEFAULT_DMP.into()),
-                "The DMP file (RON) to roll out.",
-            ),
-            ParamSpec::optional(
-                "phi_from",
-                ParamType::Text,
-                Literal::Text(String::new()),
-                "A food file (RON) with numeric fields phi_x and phi_z, cm; empty to use the DMP's fitted values.",
-            ),
-            ParamSpec::omittable(
-                "phi_x",
-                ParamType::NUMBER,
-                "Lateral amplitude phi_x, cm; overrides phi_from.",
-            ),
-            ParamSpec::omittable(
-                "phi_z",
-                ParamType::NUMBER,
-                "Height displacement per stroke phi_z, cm; overrides phi_from.",
-            ),
-            ParamSpec::optional(
-                "phi_key",
-                ParamType::Key,
-                Literal::Text(DEFAULT_PHI_KEY.into()),
-                "Blackboard key of a vector [phi_x, phi_z] that overrides the configured values once written.",
-            ),
-            ParamSpec::optional(
-                "strokes",
-                ParamType::Integer { min: Some(0), max: None },
-                Literal::Integer(0),
-                "Succeed after this many strokes; 0 runs until the tree stops the skill.",
-            ),
-            ParamSpec::optional(
-                "frame",
-                ParamType::Choice(vec!["world".into(), "tool".into()]),
-                Literal::Text("world".into()),
-                "Axes of the displacement: world (X lateral, Z up) or the knife's start pose.",
-            ),
-        ],
-    }
-}
-
-/// The parameters of the skill, as the framework hands them over (RON).
-#[derive(Debug, Clone, Deserialize)]
+/// The parameters of the skill: its schema, and what the framework's validated RON text parses into.
+#[derive(Debug, Clone, Deserialize, NodeParams)]
 #[serde(deny_unknown_fields)]
-struct Params {
-    #[serde(default = "default_arm")]
-    arm: String,
-    #[serde(default = "default_dmp")]
-    dmp: String,
+pub struct Params {
+    /// The arm holding the knife.
+    #[param(arm, default = "knife")]
+    pub arm: String,
+    /// The DMP file (RON) to roll out.
+    #[param(path, default = DEFAULT_DMP)]
+    pub dmp: String,
+    /// A food file (`foods/NAME.ron`) whose `dmp.phi_x` and `dmp.phi_z` (cm) are used; empty to use
+    /// the DMP's fitted values.
+    #[param(default = "")]
+    pub phi_from: String,
+    /// Lateral amplitude phi_x, cm; overrides phi_from.
     #[serde(default)]
-    phi_from: String,
+    pub phi_x: Option<f64>,
+    /// Height displacement per stroke phi_z, cm; overrides phi_from.
     #[serde(default)]
-    phi_x: Option<f64>,
-    #[serde(default)]
-    phi_z: Option<f64>,
-    #[serde(default = "default_phi_key")]
-    phi_key: String,
-    #[serde(default)]
-    strokes: u32,
-    #[serde(default = "default_frame")]
-    frame: String,
+    pub phi_z: Option<f64>,
+    /// Blackboard key of a vector [phi_x, phi_z] that overrides the configured values once written.
+    #[param(key, default = DEFAULT_PHI_KEY)]
+    pub phi_key: String,
+    /// Succeed after this many strokes; 0 runs until the tree stops the skill.
+    #[param(default = 0)]
+    pub strokes: u32,
+    /// Axes of the displacement: world (X lateral, Z up) or the knife's start pose.
+    #[param(choice("world", "tool"), default = "world")]
+    pub frame: String,
 }
 
-fn default_arm() -> String {
-    "knife".into()
-}
-fn default_dmp() -> String {
-    DEFAULT_DMP.into()
-}
-fn default_phi_key() -> String {
-    DEFAULT_PHI_KEY.into()
-}
-fn default_frame() -> String {
-    "world".into()
-}
-
-/// Reads `phi_x` and `phi_z` from a food file: numeric fields of those names anywhere in the RON text,
-/// outside comments, so that the food format can nest them as it likes.
-pub fn phi_from_food_text(text: &str) -> Result<Phi, String> {
-    let clean = strip_comments(text);
-    let find = |name: &str| -> Result<f64, String> {
-        let mut found = None;
-        let bytes = clean.as_bytes();
-        let mut from = 0;
-        while let Some(pos) = clean[from..].find(name) {
-            let at = from + pos;
-            from = at + name.len();
-            let before_ok = at == 0 || !is_ident(bytes[at - 1]);
-            let after = clean[from..].trim_start();
-            let after_ok =
-                !clean[from..].starts_with(|c: char| c.is_ascii_alphanumeric() || c == '_');
-            if !(before_ok && after_ok && after.starts_with(':')) {
-                continue;
-            }
-            let value = after[1..].trim_start();
-            let end = value
-                .find(|c: char| !(c.is_ascii_digit() || "+-.eE".contains(c)))
-                .unwrap_or(value.len());
-            let number: f64 = value[..end].parse().map_err(|_| {
-                let line = clean[..at].matches('\n').count() + 1;
-                format!("line {line}: {name} is not a number")
-            })?;
-            if found.is_some() {
-                return Err(format!("{name} appears more than once"));
-            }
-            found = Some(number);
-        }
-        found.ok_or_else(|| format!("no field {name}"))
-    };
+/// The φ of a food file (`foods/*.ron`, read with `sous-food`): its `dmp.phi_x` and `dmp.phi_z`.
+/// An error names the file, and a syntax error its line and column.
+pub fn phi_from_food_file(path: &std::path::Path) -> Result<Phi, String> {
+    let food = FoodFile::from_file(path).map_err(|e| e.to_string())?;
     let phi = Phi {
-        x: find("phi_x")?,
-        z: find("phi_z")?,
+        x: food.dmp.phi_x,
+        z: food.dmp.phi_z,
     };
-    phi.validate().map_err(|e| e.to_string())?;
+    phi.validate()
+        .map_err(|e| format!("{}: {e}", path.display()))?;
     Ok(phi)
-}
-
-fn is_ident(b: u8) -> bool {
-    b.is_ascii_alphanumeric() || b == b'_'
-}
-
-/// Blanks out `//` and `/* */` comments, keeping line breaks so that line numbers stay right.
-fn strip_comments(text: &str) -> String {
-    let mut out = String::with_capacity(text.len());
-    let mut chars = text.chars().peekable();
-    let mut in_string = false;
-    while let Some(c) = chars.next() {
-        if in_string {
-            out.push(c);
-            if c == '\\' {
-                if let Some(n) = chars.next() {
-                    out.push(n);
-                }
-            } else if c == '"' {
-                in_string = false;
-            }
-            continue;
-        }
-        match (c, chars.peek()) {
-            ('"', _) => {
-                in_string = true;
-                out.push(c);
-            }
-            ('/', Some('/')) => {
-                for n in chars.by_ref() {
-                    if n == '\n' {
-                        out.push('\n');
-                        break;
-                    }
-                }
-            }
-            ('/', Some('*')) => {
-                chars.next();
-                let mut prev = ' ';
-                for n in chars.by_ref() {
-                    if n == '\n' {
-                        out.push('\n');
-                    }
-                    if prev == '*' && n == '/' {
-                        break;
-                    }
-                    prev = n;
-                }
-            }
-            _ => out.push(c),
-        }
-    }
-    out
 }
 
 /// The slicing skill. Built by [`build`]; see the module documentation.
@@ -358,19 +220,15 @@ fn make_chain(dmp: SliceDmp, phi: Phi, dt: f64, strokes: u32) -> Result<StrokeCh
     })
 }
 
-/// Builds the skill from its validated parameters (RON text).
-pub fn build(params: &str, ctx: &mut BuildContext<'_>) -> Result<Box<dyn Skill>, BuildError> {
-    let p: Params =
-        ron::from_str(params).map_err(|e| BuildError::new(format!("slice_dmp parameters: {e}")))?;
+/// Builds the skill from its parameters.
+pub fn build(p: Params, ctx: &mut BuildContext<'_>) -> Result<SliceDmpSkill, BuildError> {
     let arm = ctx.arm("arm", &p.arm)?;
     let dmp_path = ctx.path(&p.dmp);
     let dmp = SliceDmp::load(&dmp_path).map_err(|e| BuildError::param("dmp", e.to_string()))?;
     let mut phi = dmp.phi;
     if !p.phi_from.is_empty() {
-        let path = ctx.path(&p.phi_from);
-        let located = |e: String| BuildError::param("phi_from", format!("{}: {e}", path.display()));
-        let text = std::fs::read_to_string(&path).map_err(|e| located(e.to_string()))?;
-        phi = phi_from_food_text(&text).map_err(located)?;
+        phi = phi_from_food_file(&ctx.path(&p.phi_from))
+            .map_err(|e| BuildError::param("phi_from", e))?;
     }
     for (name, value, slot) in [
         ("phi_x", p.phi_x, &mut phi.x),
@@ -393,14 +251,12 @@ pub fn build(params: &str, ctx: &mut BuildContext<'_>) -> Result<Box<dyn Skill>,
             ));
         }
     };
-    let key = ctx
-        .blackboard
-        .declare(&p.phi_key, ValueType::Vector)
-        .map_err(|e| BuildError::param("phi_key", e.to_string()))?;
-    let dt = ctx.backend.control_period;
-    let skill = SliceDmpSkill::new(dmp, arm, phi, dt, key, p.strokes, frame_tool)
-        .map_err(|e| BuildError::new(e.to_string()))?;
-    Ok(Box::new(skill))
+    // φ on the blackboard is an override: FoodNet (or the tree) may write it, and until something
+    // does the configured φ holds, so nothing has to write it.
+    let key = ctx.reads_if_set("phi_key", &p.phi_key, ValueType::Vector)?;
+    let dt = ctx.backend().control_period;
+    SliceDmpSkill::new(dmp, arm, phi, dt, key, p.strokes, frame_tool)
+        .map_err(|e| BuildError::new(e.to_string()))
 }
 
 /// The `sous.dmp` package: registers `dmp.slice_dmp`.
@@ -423,5 +279,5 @@ impl Package for DmpPackage {
 
 /// Registers the node kinds of this crate.
 pub fn register(registrar: &mut dyn Registrar) -> Result<(), RegisterError> {
-    registrar.register(spec(), Factory::Skill(Box::new(build)))
+    registrar.skill(NODE_NAME, SUMMARY, build)
 }

@@ -19,12 +19,15 @@
 //! z(t) = z0 − D · m(s) + d · sin(2π m(s)) + tremor/2
 //! ```
 //!
-//! and every coordinate gets Gaussian noise. The stream of random numbers is this crate's own
-//! (SplitMix64), so a seed gives the same demonstrations on every platform and every version of the
-//! dependencies.
+//! and every coordinate gets Gaussian noise (Box–Muller on the generator's uniform draws). The random
+//! numbers come from `rand_chacha::ChaCha8Rng` seeded with `seed_from_u64`, whose stream is fixed by
+//! the algorithm, so a seed gives the same demonstrations on every platform (a value-breaking release
+//! of `rand` or `rand_chacha`, which the lock file keeps out, would change them).
 
 use crate::basis::min_jerk;
 use crate::csv::Trajectory;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 
 /// The ranges a [`generate_demos`] draws from. Distances in metres, times in seconds.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -80,22 +83,14 @@ pub const SHIPPED_SEED: u64 = 20191015;
 /// The number of demonstrations shipped with the crate (as in the paper).
 pub const SHIPPED_COUNT: usize = 10;
 
-/// SplitMix64 (Steele, Lea & Flood 2014): tiny, fast, and fully specified here.
+/// The demonstrations' random numbers: ChaCha8 with this module's uniform and normal draws.
 #[derive(Debug, Clone)]
-struct SplitMix64(u64);
+struct Draws(ChaCha8Rng);
 
-impl SplitMix64 {
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
+impl Draws {
     /// Uniform in `[0, 1)` with 53 random bits.
     fn unit(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+        self.0.random::<f64>()
     }
 
     fn uniform(&mut self, [lo, hi]: [f64; 2]) -> f64 {
@@ -118,7 +113,7 @@ impl SplitMix64 {
 /// would record them (see the module documentation for the model).
 pub fn generate_demos(style: &TeachingStyle, seed: u64, count: usize) -> Vec<Trajectory> {
     use std::f64::consts::PI;
-    let mut rng = SplitMix64(seed);
+    let mut rng = Draws(ChaCha8Rng::seed_from_u64(seed));
     let mut demos = Vec::with_capacity(count);
     for _ in 0..count {
         let duration = rng.uniform(style.duration);

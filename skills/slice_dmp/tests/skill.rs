@@ -5,11 +5,11 @@ use std::path::Path;
 use sous_api::nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use sous_api::{
     ArmCommand, ArmCommands, ArmInfo, ArmState, AudioBlock, BackendInfo, Blackboard, BuildContext,
-    Capabilities, ClockKind, Factory, NodeKind, NodeSpec, Observation, RegisterError, Registrar,
-    Skill, Status, TickContext, Value,
+    Capabilities, ClockKind, Factory, KeyAccess, NodeKind, NodeParams, NodeSpec, Observation,
+    RegisterError, Registrar, Skill, Status, TickContext, Value,
 };
 use sous_slice_dmp::SliceDmp;
-use sous_slice_dmp::skill::{self, NODE_NAME, phi_from_food_text};
+use sous_slice_dmp::skill::{self, NODE_NAME, phi_from_food_file};
 
 fn backend() -> BackendInfo {
     let arm = |name: &str| ArmInfo {
@@ -68,12 +68,15 @@ fn rig(extra: &str) -> Result<Rig, sous_api::BuildError> {
     let info = backend();
     let mut blackboard = Blackboard::new();
     let base = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let mut ctx = BuildContext {
-        backend: &info,
-        blackboard: &mut blackboard,
-        base_dir: base,
-    };
-    let skill = skill::build(&params(extra), &mut ctx)?;
+    let mut ctx = BuildContext::new(&info, &mut blackboard, base, &[]);
+    let p = skill::Params::parse(&params(extra))?;
+    let skill: Box<dyn Skill> = Box::new(skill::build(p, &mut ctx)?);
+    let uses = ctx.take_key_uses();
+    assert!(
+        uses.iter()
+            .any(|k| k.access == KeyAccess::ReadIfSet && k.param.as_deref() == Some("phi_key")),
+        "the skill declares that it reads `phi_key` when it is set: {uses:?}"
+    );
     let pose = start_pose();
     let state = ArmState {
         pose,
@@ -86,6 +89,7 @@ fn rig(extra: &str) -> Result<Rig, sous_api::BuildError> {
             t: 0.0,
             arms: vec![ArmState::default(), state],
             audio: AudioBlock::default(),
+            streams: Vec::new(),
         },
         commands: ArmCommands::new(vec![
             ArmCommand::hold(Isometry3::identity()),
@@ -214,19 +218,48 @@ fn bad_parameters_are_refused_naming_the_parameter() {
     assert_eq!(e.param.as_deref(), Some("phi_from"));
 }
 
+fn foods() -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../foods")
+}
+
 #[test]
-fn food_files_give_phi_wherever_they_put_it() {
-    let text = "// phi_x: 99.0 is a comment\nFood(\n    name: \"cucumber\",\n    dmp: (phi_x: 2.5, phi_z: 1.2e0),\n    material: Firm(k: 3),\n)\n";
-    let phi = phi_from_food_text(text).expect("phi");
-    assert_eq!((phi.x, phi.z), (2.5, 1.2));
-    assert!(
-        phi_from_food_text("(phi_x: 1.0)")
-            .expect_err("no z")
-            .contains("phi_z")
-    );
-    assert!(phi_from_food_text("(phi_x: 1.0, phi_z: 1.0, phi_z: 2.0)").is_err());
-    let e = phi_from_food_text("(\nphi_x: abc, phi_z: 1.0)").expect_err("not a number");
-    assert!(e.contains("line 2"), "{e}");
+fn phi_comes_from_the_food_files_dmp_section() {
+    let phi = phi_from_food_file(&foods().join("cucumber.ron")).expect("phi");
+    assert_eq!((phi.x, phi.z), (1.0, 2.5));
+    // The skill built from a food file uses its φ: a stroke goes down phi_z.
+    let mut r = rig("phi_from=\"../../foods/cucumber.ron\"").expect("builds");
+    let per = steps_per_stroke();
+    let out = r.run(per, true);
+    let dz = out[per - 1].0.translation.z - start_pose().translation.z;
+    assert!((dz + 0.025).abs() < 0.5e-3, "phi_z 2.5 cm per stroke: {dz}");
+}
+
+#[test]
+fn a_bad_food_file_is_refused_at_its_line_and_column() {
+    let dir = std::env::temp_dir().join(format!("sous-slice-dmp-food-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let path = dir.join("bad.ron");
+    let text = std::fs::read_to_string(foods().join("cucumber.ron")).expect("cucumber");
+    std::fs::write(&path, text.replacen("phi_x:", "phi_y:", 1)).expect("write");
+    let e = phi_from_food_file(&path).expect_err("unknown field");
+    let line = text
+        .lines()
+        .position(|l| l.contains("phi_x:"))
+        .expect("cucumber has phi_x")
+        + 1;
+    assert!(e.starts_with(&format!("{}:{line}:", path.display())), "{e}");
+    assert!(e.contains("phi_y"), "{e}");
+    let missing = refused_with(&format!("phi_from={:?}", path.with_file_name("none.ron")));
+    assert_eq!(missing.param.as_deref(), Some("phi_from"));
+    assert!(missing.message.contains("none.ron"), "{}", missing.message);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+fn refused_with(extra: &str) -> sous_api::BuildError {
+    match rig(extra) {
+        Ok(_) => panic!("`{extra}` should be refused"),
+        Err(e) => e,
+    }
 }
 
 #[derive(Default)]

@@ -71,11 +71,14 @@ fn shipped_stroke_is_the_fit_of_the_shipped_demonstrations() {
 }
 
 #[test]
-fn fit_reproduces_each_demonstration_within_two_millimetres() {
+fn fit_reproduces_each_demonstration_within_two_and_a_half_millimetres() {
     let f = fitted();
     assert_eq!(f.demos.len(), SHIPPED_COUNT);
+    // The bound is the generator's spread, not the shipped seed's luck: over 300 seeds the worst
+    // demonstration's X RMSE has its 10/50/90 % quantiles at 1.43/1.93/2.46 mm (the timing skew of a
+    // demonstration is what one DMP cannot follow).
     for (i, d) in f.demos.iter().enumerate() {
-        assert!(d.rmse_x < 2.0e-3, "demo {i}: X RMSE {} m", d.rmse_x);
+        assert!(d.rmse_x < 2.5e-3, "demo {i}: X RMSE {} m", d.rmse_x);
         assert!(d.rmse_z < 1.0e-3, "demo {i}: Z RMSE {} m", d.rmse_z);
     }
     let info = f.dmp.fit.as_ref().expect("fit info");

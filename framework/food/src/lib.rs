@@ -1,0 +1,376 @@
+//! The food file format: the serde types of a `foods/*.ron` file, and reading one with located errors.
+//!
+//! A food file holds the simulator material (each value a default and a range to draw from, with its
+//! source), the shape and size, and the slicing DMP parameters φ₁ˣ, φ₁ᶻ. The simulator
+//! (`sous-sim`) draws food instances from it; the slicing skill (`sous-slice-dmp`) reads its φ. Both
+//! read the file through this crate, so there is one definition of the format and a skill does not
+//! link the simulator to read it.
+//!
+//! ```no_run
+//! use sous_food::FoodFile;
+//!
+//! let food = FoodFile::from_file("foods/cucumber.ron".as_ref())?;
+//! println!("{}: phi_x {} cm, phi_z {} cm", food.name, food.dmp.phi_x, food.dmp.phi_z);
+//! # Ok::<(), sous_food::FoodError>(())
+//! ```
+//!
+//! Every error names the file, and a syntax or schema error its line and column
+//! (`foods/cucumber.ron:12:5: unexpected field …`); unknown fields are refused.
+
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// Why a food file could not be used: it cannot be read, it does not parse, or a value is wrong. The
+/// set is complete (not `non_exhaustive`), so that a caller maps each case onto its own errors.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FoodError {
+    /// The file could not be read.
+    #[error("{path}: cannot read: {message}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// What the operating system said.
+        message: String,
+    },
+    /// The file does not parse or does not match the format.
+    #[error("{path}:{line}:{col}: {message}")]
+    Syntax {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        col: usize,
+        /// What the parser said.
+        message: String,
+    },
+    /// The file parses but a value is out of range or inconsistent.
+    #[error("{path}: {message}")]
+    Invalid {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+/// A value with the range an episode draws it from: `(default, min, max)`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Range(pub f64, pub f64, pub f64);
+
+impl Range {
+    /// A fixed value.
+    pub fn fixed(v: f64) -> Range {
+        Range(v, v, v)
+    }
+
+    /// Whether all three are finite and `min <= default <= max`.
+    pub fn is_valid(&self) -> bool {
+        let Range(d, lo, hi) = *self;
+        d.is_finite() && lo.is_finite() && hi.is_finite() && lo <= hi && d >= lo && d <= hi
+    }
+}
+
+/// Shape and size of a food (mm), lying with its long axis along world x.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum Shape {
+    /// A cylinder lying on its side.
+    Cylinder {
+        /// Diameter (mm).
+        diameter: Range,
+        /// Length (mm).
+        length: Range,
+    },
+    /// A cone lying on its side (carrot, jalapeño): diameter falls linearly from the left end (−x) to the
+    /// cut end (+x).
+    Cone {
+        /// Diameter at the thick end (mm).
+        base_diameter: Range,
+        /// Diameter at the thin end (mm).
+        tip_diameter: Range,
+        /// Length (mm).
+        length: Range,
+    },
+    /// An ellipsoid (sphere when all equal).
+    Ellipsoid {
+        /// Length along x (mm).
+        length: Range,
+        /// Width along y (mm).
+        width: Range,
+        /// Height (mm).
+        height: Range,
+    },
+    /// A rectangular block (tofu, bread, cheese).
+    Block {
+        /// Length along x (mm).
+        length: Range,
+        /// Width along y (mm).
+        width: Range,
+        /// Height (mm).
+        height: Range,
+    },
+}
+
+/// The simulator material of a food, per `reference/cutting-physics.md` §2.3.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Material {
+    /// Density (kg/m³).
+    pub density: Range,
+    /// Young's modulus of the flesh (MPa).
+    pub youngs_mpa: Range,
+    /// Poisson's ratio.
+    pub poisson: f64,
+    /// Flesh fracture toughness R (J/m²).
+    pub toughness: Range,
+    /// Skin or rind toughness R_s (J/m²), which sets the initiation force.
+    pub skin_toughness: Range,
+    /// Thickness of the skin or rind (mm); below it the flesh toughness applies.
+    pub skin_thickness: Range,
+    /// Toughness of the rind layer once the skin is broken (J/m²); the flesh toughness when `None`.
+    #[serde(default)]
+    pub rind_toughness: Option<Range>,
+    /// Blade–flesh friction coefficient.
+    pub friction: Range,
+    /// Knife-on-skin friction coefficient.
+    pub skin_friction: Range,
+    /// Crispness 0–1 (fracture acoustic emission rate).
+    pub crispness: f64,
+    /// Loss factor η (contact damping, path attenuation).
+    pub loss_factor: f64,
+    /// Roughness gain of the skin under a scraping knife.
+    pub skin_roughness: f64,
+    /// Membrane tension of a taut skin (N/m), 0 when none.
+    #[serde(default)]
+    pub membrane_tension: f64,
+    /// Wall thickness of a hollow food (mm); solid when `None`.
+    #[serde(default)]
+    pub hollow_wall: Option<Range>,
+    /// Diameter of a rigid stone at the centre (mm), which no knife cuts.
+    #[serde(default)]
+    pub stone_diameter: Option<Range>,
+    /// Young's modulus of a rind or crust that is much stiffer than the flesh (MPa): it sets the hit
+    /// (sound and indentation) until the skin breaks; the flesh modulus when `None`.
+    #[serde(default)]
+    pub skin_youngs_mpa: Option<Range>,
+    /// Whole-body stiffness under a knife (N/mm) where the modulus does not give it (a spongy peel);
+    /// `0.05·E*·width` when `None`.
+    #[serde(default)]
+    pub body_stiffness: Option<Range>,
+    /// Where the values come from (publications, or "estimate").
+    pub sources: String,
+}
+
+/// The slicing DMP parameters of a food (the paper's φ₁ˣ, φ₁ᶻ, cm).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DmpParams {
+    /// φ₁ˣ: lateral amplitude (cm).
+    pub phi_x: f64,
+    /// φ₁ᶻ: downward height displacement per stroke (cm).
+    pub phi_z: f64,
+    /// Where they come from.
+    pub source: String,
+}
+
+/// One food file, written `Food(name: …, …)`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename = "Food")]
+pub struct FoodFile {
+    /// Class name (the file stem).
+    pub name: String,
+    /// Whether a kitchen knife under the arm's force budget can cut it.
+    pub cuttable: bool,
+    /// Novel classes are kept out of training (the paper's held-out foods).
+    pub novel: bool,
+    /// The fresh class this one is an aged or frozen variant of.
+    #[serde(default)]
+    pub variant_of: Option<String>,
+    /// Shape and size.
+    pub shape: Shape,
+    /// Material.
+    pub material: Material,
+    /// Slicing DMP parameters.
+    pub dmp: DmpParams,
+    /// Free-form notes.
+    #[serde(default)]
+    pub notes: String,
+}
+
+impl FoodFile {
+    /// Reads and checks a food file.
+    pub fn from_file(path: &Path) -> Result<FoodFile, FoodError> {
+        let text = std::fs::read_to_string(path).map_err(|e| FoodError::Io {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        FoodFile::from_str(&text, path)
+    }
+
+    /// Parses and checks the text of a food file; `path` names it in errors.
+    pub fn from_str(text: &str, path: &Path) -> Result<FoodFile, FoodError> {
+        let food: FoodFile =
+            ron::Options::default()
+                .from_str(text)
+                .map_err(|e: ron::error::SpannedError| FoodError::Syntax {
+                    path: path.to_path_buf(),
+                    line: e.span.start.line,
+                    col: e.span.start.col,
+                    message: e.code.to_string(),
+                })?;
+        food.validate(path)?;
+        Ok(food)
+    }
+
+    /// Checks ranges: every range `(default, min, max)` with `0 <= min <= default <= max`, Poisson's
+    /// ratio in [0, 0.5), crispness in [0, 1], loss factor in (0, 1], finite φ.
+    pub fn validate(&self, path: &Path) -> Result<(), FoodError> {
+        let bad = |message: String| FoodError::Invalid {
+            path: path.to_path_buf(),
+            message,
+        };
+        let m = &self.material;
+        let mut ranges = vec![
+            ("density", m.density),
+            ("youngs_mpa", m.youngs_mpa),
+            ("toughness", m.toughness),
+            ("skin_toughness", m.skin_toughness),
+            ("skin_thickness", m.skin_thickness),
+            ("friction", m.friction),
+            ("skin_friction", m.skin_friction),
+        ];
+        if let Some(r) = m.rind_toughness {
+            ranges.push(("rind_toughness", r));
+        }
+        if let Some(r) = m.hollow_wall {
+            ranges.push(("hollow_wall", r));
+        }
+        if let Some(r) = m.stone_diameter {
+            ranges.push(("stone_diameter", r));
+        }
+        if let Some(r) = m.skin_youngs_mpa {
+            ranges.push(("skin_youngs_mpa", r));
+        }
+        if let Some(r) = m.body_stiffness {
+            ranges.push(("body_stiffness", r));
+        }
+        match &self.shape {
+            Shape::Cylinder { diameter, length } => {
+                ranges.push(("diameter", *diameter));
+                ranges.push(("length", *length));
+            }
+            Shape::Cone {
+                base_diameter,
+                tip_diameter,
+                length,
+            } => {
+                ranges.push(("base_diameter", *base_diameter));
+                ranges.push(("tip_diameter", *tip_diameter));
+                ranges.push(("length", *length));
+            }
+            Shape::Ellipsoid {
+                length,
+                width,
+                height,
+            }
+            | Shape::Block {
+                length,
+                width,
+                height,
+            } => {
+                ranges.push(("length", *length));
+                ranges.push(("width", *width));
+                ranges.push(("height", *height));
+            }
+        }
+        for (name, r) in ranges {
+            if !r.is_valid() || r.1 < 0.0 {
+                return Err(bad(format!(
+                    "{name} = ({}, {}, {}) must be (default, min, max) with 0 <= min <= default <= max",
+                    r.0, r.1, r.2
+                )));
+            }
+        }
+        if !(m.poisson >= 0.0 && m.poisson < 0.5) {
+            return Err(bad(format!(
+                "poisson must be in [0, 0.5), got {}",
+                m.poisson
+            )));
+        }
+        if !(0.0..=1.0).contains(&m.crispness)
+            || m.loss_factor.is_nan()
+            || m.loss_factor <= 0.0
+            || m.loss_factor > 1.0
+        {
+            return Err(bad(
+                "crispness must be in [0, 1] and loss_factor in (0, 1]".into()
+            ));
+        }
+        if !(self.dmp.phi_x.is_finite() && self.dmp.phi_z.is_finite()) {
+            return Err(bad("dmp.phi_x and dmp.phi_z must be finite".into()));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn foods_dir() -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../foods")
+    }
+
+    #[test]
+    fn every_shipped_food_file_reads() {
+        let mut n = 0;
+        for entry in std::fs::read_dir(foods_dir()).expect("foods/") {
+            let path = entry.expect("entry").path();
+            if path.extension().is_some_and(|x| x == "ron") {
+                let food = FoodFile::from_file(&path).unwrap_or_else(|e| panic!("{e}"));
+                let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned());
+                assert_eq!(Some(food.name), stem);
+                n += 1;
+            }
+        }
+        assert!(n >= 20, "only {n} food files");
+    }
+
+    #[test]
+    fn errors_are_located_at_file_line_and_column() {
+        let path = foods_dir().join("cucumber.ron");
+        let text = std::fs::read_to_string(&path).expect("cucumber");
+        let bad = text.replacen("cuttable:", "cutable:", 1);
+        let e = FoodFile::from_str(&bad, &path).expect_err("unknown field");
+        let FoodError::Syntax { line, col, .. } = &e else {
+            panic!("{e:?}");
+        };
+        let shown = e.to_string();
+        assert!(
+            shown.starts_with(&format!("{}:{line}:{col}: ", path.display())),
+            "{shown}"
+        );
+        assert!(shown.contains("cutable"), "{shown}");
+        let missing = Path::new("no/such/food.ron");
+        let e = FoodFile::from_file(missing).expect_err("missing");
+        assert!(
+            e.to_string().starts_with("no/such/food.ron: cannot read: "),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn out_of_range_values_are_refused_naming_them() {
+        let path = foods_dir().join("cucumber.ron");
+        let mut food = FoodFile::from_file(&path).expect("cucumber");
+        food.material.poisson = 0.7;
+        let e = food.validate(&path).expect_err("poisson");
+        assert_eq!(
+            e.to_string(),
+            format!("{}: poisson must be in [0, 0.5), got 0.7", path.display())
+        );
+        food.material.poisson = 0.3;
+        food.dmp.phi_x = f64::NAN;
+        assert!(food.validate(&path).is_err());
+    }
+}
