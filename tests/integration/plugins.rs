@@ -432,3 +432,86 @@ fn a_plugin_node_is_built_against_the_real_backend_description() {
     );
     assert!(err.contains(":3:"), "located in the tree: {err}");
 }
+
+/// A backend for `NetSetup(address: "…")` files whose `open` connects to the robot at that address;
+/// `describe` reads only the file.
+struct NetKind;
+
+impl sous_api::BackendKind for NetKind {
+    fn summary(&self) -> &str {
+        "a networked robot, for the test"
+    }
+
+    fn describe(
+        &self,
+        setup: &std::path::Path,
+    ) -> Result<sous_api::BackendDescription, sous_api::SetupError> {
+        let text =
+            std::fs::read_to_string(setup).map_err(|e| sous_api::SetupError::new(e.to_string()))?;
+        if !text.contains("address:") {
+            return Err(sous_api::SetupError::new("no address"));
+        }
+        Ok(sous_api::BackendDescription {
+            info: sous_api::Backend::info(&ScriptedBackend::bimanual()).clone(),
+            safety: sous_api::SafetyLimits::default(),
+        })
+    }
+
+    fn open(
+        &self,
+        _setup: &std::path::Path,
+        _options: &sous_api::OpenOptions,
+    ) -> Result<Box<dyn sous_api::Backend>, sous_api::SetupError> {
+        panic!("validating a tree must not connect to the robot");
+    }
+}
+
+struct NetPackage;
+
+impl sous_api::Package for NetPackage {
+    fn id(&self) -> &str {
+        "test.net"
+    }
+    fn version(&self) -> &str {
+        "0.0.0"
+    }
+    fn register(&self, r: &mut dyn sous_api::Registrar) -> Result<(), sous_api::RegisterError> {
+        r.register_backend("NetSetup", Box::new(NetKind))
+    }
+}
+
+#[test]
+fn a_tree_is_checked_against_a_setup_file_without_connecting_to_its_robot() {
+    let (mut reg, _) = registry();
+    reg.add_package(
+        &NetPackage,
+        Origin::Builtin {
+            package: "test.net".into(),
+        },
+    )
+    .unwrap();
+    let dir = scratch();
+    // 192.0.2.0/24 is reserved for documentation: nothing answers there, and nothing is sent.
+    let setup = write(&dir, "net.ron", "NetSetup(address: \"192.0.2.1\")");
+    let description = reg.describe_setup(&setup).unwrap();
+    let tree = write(
+        &dir,
+        "t.ron",
+        r#"Tree(requires: ["test"], root: Skill("probe", (name: "a")))"#,
+    );
+    let loaded = load_tree(
+        &tree,
+        &reg,
+        &LoadOptions {
+            backend: Some(description.info.clone()),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    build_tree(&loaded, &reg, &description.info, &dir).unwrap();
+    // A setup file of a kind no backend opens is a located error naming the kinds there are.
+    let other = write(&dir, "other.ron", "FrankaSetup(arms: [])");
+    let err = reg.describe_setup(&other).unwrap_err().to_string();
+    assert!(err.contains(&format!("{}:1:1:", other.display())), "{err}");
+    assert!(err.contains("`NetSetup(…)`"), "{err}");
+}
