@@ -65,7 +65,12 @@ pub fn search_path(tree: &Path) -> Vec<PathBuf> {
             if !dirs.contains(&profile_dir) {
                 dirs.push(profile_dir.clone());
             }
-            if let Some(target) = profile_dir.parent() {
+            // Only inside a cargo target folder (cargo marks it with CACHEDIR.TAG): an installed
+            // `sous` must not search folders beside its installation.
+            if let Some(target) = profile_dir
+                .parent()
+                .filter(|t| t.join("CACHEDIR.TAG").is_file())
+            {
                 for profile in ["debug", "release"] {
                     let d = target.join(profile);
                     if d != profile_dir && d.is_dir() && !dirs.contains(&d) {
@@ -88,6 +93,25 @@ pub fn load_required(tree: &Path, registry: &mut Registry) -> Result<(), CliErro
         if registry.package(&r.id).is_some() {
             continue;
         }
+        let location = format!(
+            "{}:{}:{}",
+            r.file.display(),
+            r.span.start.line,
+            r.span.start.col
+        );
+        // A package id becomes a file name: only the characters of ids, never a path.
+        let id_ok = r.id.split('.').all(|part| {
+            !part.is_empty()
+                && part
+                    .chars()
+                    .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_' || c == '-')
+        });
+        if !id_ok {
+            return Err(CliError::BadInput(format!(
+                "{location}: `{}` is not a package id: ids are dot-separated lower-case words (`acme.peeler`)",
+                r.id
+            )));
+        }
         let file = library_file_name(&r.id);
         let dirs = dirs.get_or_insert_with(|| search_path(tree));
         let location = format!(
@@ -106,6 +130,7 @@ pub fn load_required(tree: &Path, registry: &mut Registry) -> Result<(), CliErro
         };
         load_plugin_as(&path, Some(&r.id), registry)
             .map_err(|e| CliError::BadInput(format!("{location}: {e}")))?;
+        tracing::info!("package `{}` loaded from {}", r.id, path.display());
     }
     Ok(())
 }

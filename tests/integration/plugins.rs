@@ -22,6 +22,43 @@ pub fn plugin_path(package: &str) -> PathBuf {
     path
 }
 
+/// Loads and builds the tree at `path` against the scripted bimanual robot.
+fn built_tree(
+    path: &std::path::Path,
+    reg: &sous_framework::Registry,
+) -> Result<(ScriptedBackend, sous_framework::build::BuiltTree), String> {
+    let backend = ScriptedBackend::bimanual();
+    let info = sous_api::Backend::info(&backend).clone();
+    let tree = load_tree(
+        path,
+        reg,
+        &LoadOptions {
+            backend: Some(info.clone()),
+            ..Default::default()
+        },
+    )
+    .map_err(|d| d.to_string())?;
+    let dir = path.parent().unwrap();
+    let built = build_tree(&tree, reg, &info, dir).map_err(|d| d.to_string())?;
+    Ok((backend, built))
+}
+
+/// Runs a built tree to its end; returns its status, the cycles it took and the executor.
+fn run_to_end<'o>(
+    backend: ScriptedBackend,
+    built: sous_framework::build::BuiltTree,
+) -> (RunStatus, usize, Executor<'o, ScriptedBackend>) {
+    let mut ex = Executor::new(backend, built, vec![], Default::default()).unwrap();
+    let mut cycles = 0;
+    let status = loop {
+        cycles += 1;
+        if let Some(s) = ex.step() {
+            break s;
+        }
+    };
+    (status, cycles, ex)
+}
+
 #[test]
 fn the_example_plugin_registers_its_nodes_with_their_origin_and_schema() {
     let (mut reg, _) = registry();
@@ -329,24 +366,8 @@ fn blackboard_values_of_every_type_cross_the_plugin_boundary_both_ways() {
             root: Sequence([Skill("write_all"), Skill("echo", (prefix: "rt"))]),
         )"#,
     );
-    let backend = ScriptedBackend::bimanual();
-    let info = sous_api::Backend::info(&backend).clone();
-    let tree = load_tree(
-        &path,
-        &reg,
-        &LoadOptions {
-            backend: Some(info.clone()),
-            ..Default::default()
-        },
-    )
-    .unwrap();
-    let built = build_tree(&tree, &reg, &info, &dir).unwrap();
-    let mut ex = Executor::new(backend, built, vec![], Default::default()).unwrap();
-    let status = loop {
-        if let Some(s) = ex.step() {
-            break s;
-        }
-    };
+    let (backend, built) = built_tree(&path, &reg).unwrap();
+    let (status, _, ex) = run_to_end(backend, built);
     assert_eq!(status, RunStatus::Success);
     let bb = ex.blackboard();
     let back = |name: &str| bb.get(bb.key(&format!("rt.{name}.back")).unwrap()).cloned();
@@ -385,20 +406,7 @@ fn a_plugin_node_reading_a_key_nothing_writes_is_refused_at_its_parameter() {
         "t.ron",
         "Tree(\n  requires: [\"sous.example\"],\n  root: Condition(\"example.above\", (key: \"nobody_writes\", value: 1.0)),\n)",
     );
-    let backend = ScriptedBackend::bimanual();
-    let info = sous_api::Backend::info(&backend).clone();
-    let tree = load_tree(
-        &path,
-        &reg,
-        &LoadOptions {
-            backend: Some(info.clone()),
-            ..Default::default()
-        },
-    )
-    .unwrap();
-    let err = build_tree(&tree, &reg, &info, &dir)
-        .unwrap_err()
-        .to_string();
+    let err = built_tree(&path, &reg).map(|_| ()).unwrap_err();
     assert!(
         err.contains(":3:42:"),
         "located at the `key` parameter: {err}"
@@ -514,4 +522,28 @@ fn a_tree_is_checked_against_a_setup_file_without_connecting_to_its_robot() {
     let err = reg.describe_setup(&other).unwrap_err().to_string();
     assert!(err.contains(&format!("{}:1:1:", other.display())), "{err}");
     assert!(err.contains("`NetSetup(…)`"), "{err}");
+}
+
+#[test]
+fn events_posted_on_the_host_reach_a_plugin_condition() {
+    let (mut reg, _) = registry();
+    load_plugin(&plugin_path("sous.faulty"), &mut reg).unwrap();
+    let dir = scratch();
+    let path = write(
+        &dir,
+        "t.ron",
+        r#"Tree(
+            requires: ["test", "sous.faulty"],
+            monitors: [Monitor("post_at", (event: "ping", at: 0.02))],
+            root: Until(Skill("probe", (name: "wait", ticks: 1000, succeed: false)), Condition("saw", (event: "ping"))),
+        )"#,
+    );
+    let (backend, built) = built_tree(&path, &reg).unwrap();
+    let (status, cycles, _) = run_to_end(backend, built);
+    assert_eq!(
+        status,
+        RunStatus::Success,
+        "the plugin condition saw the event"
+    );
+    assert!((20..=22).contains(&cycles), "{cycles} cycles");
 }

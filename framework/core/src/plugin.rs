@@ -3,8 +3,11 @@
 //!
 //! The loader checks, before calling anything else in the library: that it is a loadable library,
 //! that it exports [`ENTRY_SYMBOL`], and that the table it returns has sous's magic, the host's ABI
-//! major version, a minor version and sizes at least the host's. Libraries are never unloaded: the
-//! function pointers the registry keeps stay valid for the life of the process.
+//! major version and tables at least as large as the host's (a plugin of a later minor version has
+//! larger ones; the host reads what it knows). A plugin built for a later minor version than the
+//! host's refuses to load itself (it would use what the host lacks), and so does one whose panics
+//! could not be caught. Libraries are never unloaded: the function pointers the registry keeps stay
+//! valid for the life of the process.
 
 #![allow(
     unsafe_code,
@@ -184,10 +187,17 @@ fn open_plugin(path: &Path) -> Result<PluginPackage, PluginError> {
             reason: e.to_string(),
         });
     }
+    // A bare file name would make the dynamic loader search the system's library path instead of the
+    // file just checked.
+    let path: PathBuf = if path.parent().is_none_or(|p| p.as_os_str().is_empty()) {
+        Path::new(".").join(path)
+    } else {
+        path.to_path_buf()
+    };
     // SAFETY: loading a library runs its initialisers; a sous plugin is trusted code the user named on
     // the command line or in a tree's `requires`, as with any native plugin system. The library is
     // never unloaded (leaked below), so no pointer into it can dangle.
-    let lib = unsafe { libloading::Library::new(path) }.map_err(|e| PluginError::NotALibrary {
+    let lib = unsafe { libloading::Library::new(&path) }.map_err(|e| PluginError::NotALibrary {
         path: path_buf.clone(),
         reason: e.to_string(),
     })?;
@@ -240,7 +250,14 @@ fn open_plugin(path: &Path) -> Result<PluginPackage, PluginError> {
             ),
         });
     }
-    // SAFETY: magic, major version and size match, so the table has this layout and lives forever.
+    if !table_ptr.is_aligned() {
+        return Err(PluginError::Malformed {
+            path: path_buf,
+            reason: "its table is not aligned".into(),
+        });
+    }
+    // SAFETY: magic, major version and size match and the pointer is aligned, so the table has this
+    // layout and lives forever.
     let table: &'static PluginTable = unsafe { &*table_ptr };
     if let Some(reason) = cstr(table.load_error) {
         return Err(PluginError::Malformed {
@@ -266,6 +283,8 @@ fn open_plugin(path: &Path) -> Result<PluginPackage, PluginError> {
         let stride = unsafe { std::ptr::read_unaligned(table.nodes.cast::<u32>()) } as usize;
         if stride < std::mem::size_of::<NodeTable>()
             || !stride.is_multiple_of(std::mem::align_of::<NodeTable>())
+            || !table.nodes.is_aligned()
+            || stride.checked_mul(table.node_count as usize).is_none()
         {
             return Err(PluginError::AbiMismatch {
                 path: path_buf,
@@ -284,6 +303,12 @@ fn open_plugin(path: &Path) -> Result<PluginPackage, PluginError> {
     };
     let mut nodes = Vec::with_capacity(node_tables.len());
     for (index, node) in node_tables.into_iter().enumerate() {
+        if (node.struct_size as usize) < std::mem::size_of::<NodeTable>() {
+            return Err(PluginError::AbiMismatch {
+                path: path_buf,
+                reason: format!("a node table is {} bytes", node.struct_size),
+            });
+        }
         let node_name = cstr(node.name).unwrap_or_default();
         let kind = match node.kind {
             KIND_SKILL => NodeKind::Skill,
@@ -377,6 +402,8 @@ struct Handle {
     values: Vec<u8>,
     streams: Vec<StreamPod>,
     events: Vec<(String, EventKind)>,
+    /// How many of the host's events the node has been sent (or posted itself).
+    events_sent: usize,
     frame: Vec<f64>,
     poisoned: bool,
 }
@@ -386,11 +413,20 @@ struct Handle {
 unsafe impl Send for Handle {}
 
 /// Reads a string the plugin copies into a host buffer, growing the buffer when it was too small.
-fn read_string(mut f: impl FnMut(*mut u8, usize) -> usize) -> String {
-    let mut buf = vec![0u8; 1024];
+/// Longest error message read from a plugin (bytes); longer ones are cut.
+const MAX_ERROR_LEN: usize = 64 * 1024;
+/// Longest instance description read from a plugin (bytes).
+const MAX_DESCRIBE_LEN: usize = 1 << 20;
+/// Most record bytes one call may return.
+const MAX_RECORDS_LEN: usize = 64 << 20;
+
+/// Reads a string the plugin copies into a host buffer, growing the buffer (up to `limit` bytes)
+/// when it was too small: a plugin's claimed length is never trusted with an allocation.
+fn read_string(limit: usize, mut f: impl FnMut(*mut u8, usize) -> usize) -> String {
+    let mut buf = vec![0u8; 1024.min(limit)];
     let n = f(buf.as_mut_ptr(), buf.len());
     if n > buf.len() {
-        buf = vec![0u8; n];
+        buf = vec![0u8; n.min(limit)];
         let m = f(buf.as_mut_ptr(), buf.len());
         buf.truncate(m.min(n));
     } else {
@@ -459,14 +495,28 @@ impl Handle {
             values: Vec::new(),
             streams: Vec::new(),
             events: Vec::new(),
+            events_sent: 0,
             frame: Vec::new(),
             poisoned: false,
         };
         // SAFETY: `inst` is a live instance of this table; the closure passes a writable buffer.
-        let text = read_string(|buf, cap| unsafe { (table.describe)(inst, buf, cap) });
+        let text = read_string(MAX_DESCRIBE_LEN, |buf, cap| unsafe {
+            (table.describe)(inst, buf, cap)
+        });
         let info: InstanceInfo = ron::from_str(&text).map_err(|e| {
             BuildError::new(format!("plugin node `{name}` describes itself badly: {e}"))
         })?;
+        if ctx.backend().arms.len() > MAX_ARMS {
+            return Err(BuildError::new(format!(
+                "plugin node `{name}`: this robot has {} arms; at most {MAX_ARMS} cross the plugin boundary",
+                ctx.backend().arms.len()
+            )));
+        }
+        // Event kinds are interned while the tree is built, not in the middle of a run.
+        for event in &info.events {
+            let kind = ctx.event(event);
+            h.events.push((event.clone(), kind));
+        }
         // The node's keys become keys of the host's blackboard, declared as the node uses them, so
         // that the tree's checks see a plugin's reads and writes like a built-in node's.
         for (key_name, ty) in &info.keys {
@@ -538,13 +588,22 @@ impl Handle {
                     *seen = version;
                 }
             }
+            // The events posted since the node last looked, so that a plugin condition waiting on
+            // an event sees it as a built-in one does.
+            if let Some(new) = bb.events().get(self.events_sent..) {
+                for e in new {
+                    codec::put_event_record(&mut self.values, bb.event_name(e.kind), e.t);
+                }
+            }
+            self.events_sent = bb.events().len();
         }
         i.values = self.values.as_ptr();
         i.values_len = self.values.len();
         *self.output = TickOutput::default();
     }
 
-    /// Calls one operation; a panic poisons the instance and becomes an error.
+    /// Calls one operation; a panic poisons the instance and becomes an error. After an error the
+    /// records the node produced before failing are still in the output: callers apply them.
     fn call(&mut self, op: u32) -> Result<(), NodeError> {
         if self.poisoned {
             return Err(NodeError::new(format!(
@@ -564,7 +623,9 @@ impl Handle {
         }
         let (table, inst) = (self.table, self.inst);
         // SAFETY: `inst` is live; the closure passes a writable buffer.
-        let msg = read_string(|buf, cap| unsafe { (table.last_error)(inst, buf, cap) });
+        let msg = read_string(MAX_ERROR_LEN, |buf, cap| unsafe {
+            (table.last_error)(inst, buf, cap)
+        });
         if rc == RC_PANIC {
             self.poisoned = true;
             return Err(NodeError::new(format!("plugin node `{}` {msg}", self.name)));
@@ -573,6 +634,22 @@ impl Handle {
             "plugin node `{}`: {msg}",
             self.name
         )))
+    }
+
+    /// Calls one operation and applies what it returned: its blackboard writes and events even when
+    /// the node failed (as a built-in node's writes stand when it fails), its commands only when it
+    /// did not.
+    fn run_op(
+        &mut self,
+        op: u32,
+        blackboard: Option<&mut Blackboard>,
+        commands: Option<&mut ArmCommands>,
+        source: u32,
+    ) -> Result<(), NodeError> {
+        let called = self.call(op);
+        let commands = if called.is_ok() { commands } else { None };
+        let applied = self.apply(blackboard, commands, source);
+        called.and(applied)
     }
 
     /// Applies the commands, blackboard writes, events and frame a call returned.
@@ -593,13 +670,24 @@ impl Handle {
         if self.output.records.is_null() || self.output.records_len == 0 {
             return Ok(());
         }
+        let bad = |e: String| NodeError::new(format!("plugin node `{}`: {e}", self.name));
+        if self.output.records_len > MAX_RECORDS_LEN {
+            return Err(bad(format!(
+                "returned {} bytes of records, more than the {MAX_RECORDS_LEN} allowed",
+                self.output.records_len
+            )));
+        }
         // SAFETY: the plugin keeps `records_len` bytes at `records` valid until the next call on this
-        // instance; they are decoded before anything else calls it.
+        // instance; they are decoded before anything else calls it, and the length is bounded.
         let bytes =
             unsafe { std::slice::from_raw_parts(self.output.records, self.output.records_len) };
-        let bad = |e: String| NodeError::new(format!("plugin node `{}`: {e}", self.name));
+        // Decode everything before applying anything: a bad buffer changes nothing.
+        let mut records = Vec::new();
         let mut reader = codec::Reader::new(bytes);
         while let Some(record) = reader.next_record().map_err(|e| bad(e.to_string()))? {
+            records.push(record);
+        }
+        for record in records {
             match record {
                 Record::Value { key, value } => {
                     let Some(bb) = blackboard.as_deref_mut() else {
@@ -630,6 +718,10 @@ impl Handle {
                 }
                 Record::Frame(frame) => self.frame = frame,
             }
+        }
+        // The node's own events are on the host's log now; it knows them.
+        if let Some(bb) = blackboard {
+            self.events_sent = bb.events().len();
         }
         Ok(())
     }
@@ -665,9 +757,8 @@ impl PluginSkill {
             Some(ctx.commands),
             Some(ctx.blackboard),
         );
-        self.h.call(op)?;
         self.h
-            .apply(Some(ctx.blackboard), Some(ctx.commands), u32::MAX)?;
+            .run_op(op, Some(ctx.blackboard), Some(ctx.commands), u32::MAX)?;
         Ok(status_of(self.h.output.status))
     }
 }
@@ -705,8 +796,7 @@ impl PluginCondition {
             Some(ctx.commands),
             Some(ctx.blackboard),
         );
-        self.h.call(op)?;
-        self.h.apply(Some(ctx.blackboard), None, u32::MAX)?;
+        self.h.run_op(op, Some(ctx.blackboard), None, u32::MAX)?;
         Ok(self.h.output.status == STATUS_SUCCESS)
     }
 }
@@ -733,15 +823,14 @@ impl Monitor for PluginMonitor {
 
     fn observe(&mut self, obs: &Observation) -> Result<(), NodeError> {
         self.h.load(obs.t, 0.0, obs.t, obs, None, None);
-        self.h.call(OP_OBSERVE)?;
-        self.h.apply(None, None, u32::MAX)
+        self.h.run_op(OP_OBSERVE, None, None, u32::MAX)
     }
 
     fn update(&mut self, ctx: &mut MonitorContext<'_>) -> Result<(), NodeError> {
         self.h
             .load(ctx.t, 0.0, ctx.t, ctx.obs, None, Some(ctx.blackboard));
-        self.h.call(OP_UPDATE)?;
-        self.h.apply(Some(ctx.blackboard), None, ctx.source)
+        self.h
+            .run_op(OP_UPDATE, Some(ctx.blackboard), None, ctx.source)
     }
 }
 
@@ -757,8 +846,9 @@ impl Sensor for PluginSensor {
 
     fn sample(&mut self, obs: &Observation, frame: &mut [f64]) -> Result<(), NodeError> {
         self.h.load(obs.t, 0.0, obs.t, obs, None, None);
-        self.h.call(OP_SAMPLE)?;
-        self.h.apply(None, None, u32::MAX)?;
+        // A call that returns no frame must not publish the previous one again.
+        self.h.frame.clear();
+        self.h.run_op(OP_SAMPLE, None, None, u32::MAX)?;
         if self.h.frame.len() != frame.len() {
             return Err(NodeError::new(format!(
                 "plugin sensor `{}` sent a frame of {} values for {} channels",

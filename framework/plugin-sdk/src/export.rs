@@ -85,10 +85,20 @@ impl Plugin {
                 leak(&format!("package `{}` did not register: {e}", package.id()))
             }
         };
+        let mut load_error = load_error;
         let mut nodes = Vec::with_capacity(collector.nodes.len());
         let mut factories = Vec::with_capacity(collector.nodes.len());
         for (spec, factory) in collector.nodes {
-            let params = ron::to_string(&spec.params).unwrap_or_else(|_| "[]".into());
+            let params = match ron::to_string(&spec.params) {
+                Ok(p) => p,
+                Err(e) => {
+                    load_error = leak(&format!(
+                        "the schema of `{}` cannot be written: {e}",
+                        spec.name
+                    ));
+                    "[]".into()
+                }
+            };
             nodes.push(NodeTable {
                 struct_size: std::mem::size_of::<NodeTable>() as u32,
                 kind: kind_code(spec.kind),
@@ -125,17 +135,44 @@ impl Plugin {
 
 /// The body of a plugin's entry function (see [`export_plugin!`](crate::export_plugin)): builds the
 /// tables once, on the first call, and returns them; null if building them panicked.
+/// Whether a host speaking minor version `host_minor` of this major version lacks what this SDK's
+/// minor version added. (Always false at minor version 0; a function, so that the comparison stays
+/// meaningful when the minor version grows.)
+fn minor_too_old(host_minor: u16) -> bool {
+    host_minor.checked_sub(ABI_MINOR).is_none()
+}
+
+/// `panic_aborts` is whether the plugin was built with `panic = "abort"`: its panics could not be
+/// caught, so such a plugin refuses to load rather than take the host down with it.
 pub fn plugin_entry<P: Package>(
     cell: &'static OnceLock<Plugin>,
     create: crate::CreateFn,
     host_major: u16,
     host_minor: u16,
+    panic_aborts: bool,
     package: impl FnOnce() -> P,
 ) -> *const PluginTable {
-    // The host checks the versions in the table; the plugin answers whatever host asks.
-    let _ = (host_major, host_minor);
     catch_unwind(AssertUnwindSafe(|| {
-        let plugin = cell.get_or_init(|| Plugin::build(&package(), create));
+        let plugin = cell.get_or_init(|| {
+            let mut plugin = Plugin::build(&package(), create);
+            // The host refuses another major version by the table's header; a host of an older
+            // minor version lacks what this plugin may use, so the plugin refuses it here.
+            let refusal = if host_major == ABI_MAJOR && minor_too_old(host_minor) {
+                Some(format!(
+                    "the plugin needs sous plugin ABI {ABI_MAJOR}.{ABI_MINOR} or a later minor version; this sous speaks {host_major}.{host_minor}"
+                ))
+            } else if panic_aborts {
+                Some(
+                    "the plugin was built with `panic = \"abort\"`, so sous could not contain its panics; build it with the default `panic = \"unwind\"`".to_string(),
+                )
+            } else {
+                None
+            };
+            if let Some(reason) = refusal {
+                plugin.table.load_error = leak(&reason);
+            }
+            plugin
+        });
         &plugin.table as *const PluginTable
     }))
     .unwrap_or(std::ptr::null())
@@ -156,6 +193,9 @@ struct Instance {
     commands: ArmCommands,
     blackboard: Blackboard,
     events_seen: usize,
+    /// Calls so far: the command slots record the call that wrote them, so that only what the node
+    /// wrote in this call goes back as a new command.
+    calls: u64,
     records: Vec<u8>,
     frame: Vec<f64>,
     changed: Vec<KeyId>,
@@ -216,6 +256,7 @@ fn build_instance(factory: &Factory, config: &str, context: &str) -> Result<Inst
     let mut info = InstanceInfo {
         keys,
         uses,
+        events: blackboard.event_names().map(str::to_string).collect(),
         ..Default::default()
     };
     let mut frame = Vec::new();
@@ -236,6 +277,7 @@ fn build_instance(factory: &Factory, config: &str, context: &str) -> Result<Inst
         commands: ArmCommands::default(),
         blackboard,
         events_seen: 0,
+        calls: 0,
         records: Vec::new(),
         frame,
         changed: Vec::new(),
@@ -319,7 +361,7 @@ fn status_pod(s: Status) -> u8 {
 impl Instance {
     /// Takes in what the host sent: the observation, the sensor streams, the arms' commands, and the
     /// values of the node's keys that changed since its last call.
-    fn load(&mut self, input: &TickInput) -> Result<(), String> {
+    fn load(&mut self, input: &TickInput, commands: bool) -> Result<(), String> {
         observation_from_input(input, &mut self.obs);
         let streams: &[crate::StreamPod] = if input.streams.is_null() || input.stream_count == 0 {
             &[]
@@ -341,41 +383,60 @@ impl Instance {
                 block.samples.extend_from_slice(s);
             }
         }
-        let n = (input.arm_count as usize).min(MAX_ARMS);
-        if self.commands.len() != n {
-            self.commands =
-                ArmCommands::new(input.commands[..n].iter().map(command_from_pod).collect());
-        } else {
-            for (slot, pod) in self.commands.as_mut_slice().iter_mut().zip(&input.commands) {
-                *slot = command_from_pod(pod);
+        self.calls += 1;
+        if commands {
+            let n = (input.arm_count as usize).min(MAX_ARMS);
+            if self.commands.len() != n {
+                self.commands =
+                    ArmCommands::new(input.commands[..n].iter().map(command_from_pod).collect());
+            } else {
+                for (slot, pod) in self.commands.as_mut_slice().iter_mut().zip(&input.commands) {
+                    *slot = command_from_pod(pod);
+                }
             }
+            self.commands.begin_writes(0, self.calls);
         }
         if !input.values.is_null() && input.values_len > 0 {
             // SAFETY: the host guarantees `values` points to `values_len` bytes during the call.
             let bytes = unsafe { std::slice::from_raw_parts(input.values, input.values_len) };
             let mut reader = codec::Reader::new(bytes);
             while let Some(record) = reader.next_record().map_err(|e| e.to_string())? {
-                if let Record::Value { key, value } = record {
-                    self.blackboard
+                match record {
+                    Record::Value { key, value } => self
+                        .blackboard
                         .set(KeyId(key), value)
-                        .map_err(|e| format!("the host sent a bad value: {e}"))?;
+                        .map_err(|e| format!("the host sent a bad value: {e}"))?,
+                    Record::Event { name, t } => {
+                        let kind = self.blackboard.event_kind(&name);
+                        self.blackboard.post_event(kind, t, u32::MAX);
+                    }
+                    Record::Frame(_) => return Err("the host sent a frame".into()),
                 }
             }
         }
-        // What the host sent is not the node's own writes: do not echo it back.
+        // What the host sent is not the node's own doing: do not echo it back.
         self.blackboard.take_changed(&mut self.changed);
+        self.events_seen = self.blackboard.events().len();
         Ok(())
     }
 
     /// Hands back what the call produced: new commands, the node's blackboard writes and events, and
     /// a sensor frame.
-    fn store(&mut self, input: &TickInput, output: &mut TickOutput, frame: bool) {
+    fn store(&mut self, output: &mut TickOutput, commands: bool, frame: bool) {
         output.command_mask = 0;
-        for (i, c) in self.commands.as_slice().iter().enumerate().take(MAX_ARMS) {
-            let pod = command_to_pod(c);
-            if pod != input.commands[i] {
-                output.commands[i] = pod;
-                output.command_mask |= 1 << i;
+        if commands {
+            for (i, c) in self.commands.as_slice().iter().enumerate().take(MAX_ARMS) {
+                // What the node wrote in this call, not what differs from what the host sent: a
+                // decoded pose need not round-trip to the same bits, and an arm the node did not
+                // command must not look commanded by it (halting holds the arms a leaf commanded).
+                if self
+                    .commands
+                    .last_write(i)
+                    .is_some_and(|w| w.cycle == self.calls)
+                {
+                    output.commands[i] = command_to_pod(c);
+                    output.command_mask |= 1 << i;
+                }
             }
         }
         self.records.clear();
@@ -399,7 +460,21 @@ impl Instance {
     }
 
     fn run(&mut self, op: u32, input: &TickInput, output: &mut TickOutput) -> Result<(), String> {
-        self.load(input)?;
+        // Newer hosts may pass larger structs; an older host's smaller ones lack fields this SDK
+        // would read or write.
+        if (input.struct_size as usize) < std::mem::size_of::<TickInput>()
+            || (output.struct_size as usize) < std::mem::size_of::<TickOutput>()
+        {
+            return Err(format!(
+                "the host's tick data ({} and {} bytes) is smaller than this plugin's ({} and {})",
+                input.struct_size,
+                output.struct_size,
+                std::mem::size_of::<TickInput>(),
+                std::mem::size_of::<TickOutput>()
+            ));
+        }
+        let commands = matches!(self.node, NodeBox::Skill(_) | NodeBox::Condition(_));
+        self.load(input, commands)?;
         let mut ctx = TickContext {
             t: input.t,
             dt: input.dt,
@@ -438,7 +513,9 @@ impl Instance {
             }
             _ => return Err(format!("operation {op} does not apply to this node kind")),
         };
-        self.store(input, output, frame);
+        // Stored even when the node failed: what it wrote before failing stands, as it does for a
+        // built-in node.
+        self.store(output, commands, frame);
         result.map_err(|e| e.message)
     }
 }

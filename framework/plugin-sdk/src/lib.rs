@@ -201,6 +201,8 @@ pub struct InstanceInfo {
     pub period: Option<f64>,
     /// Sensors: the stream it publishes.
     pub stream: Option<sous_api::StreamInfo>,
+    /// The event kinds it interned while it was built (posts or waits for).
+    pub events: Vec<String>,
 }
 
 /// One arm's state, as plain data.
@@ -269,6 +271,8 @@ pub struct StreamPod {
 #[repr(C)]
 #[derive(Debug, Clone, Copy)]
 pub struct TickInput {
+    /// `size_of::<TickInput>()` as the host built it: a plugin reads only the fields it covers.
+    pub struct_size: u32,
     /// Backend time (s).
     pub t: f64,
     /// Control period (s).
@@ -293,8 +297,9 @@ pub struct TickInput {
     pub streams: *const StreamPod,
     /// Number of streams at `streams`.
     pub stream_count: usize,
-    /// Blackboard values the node declared that changed since its last call: value records
-    /// ([`codec`]), keyed by the node's own key ids. Valid during the call only.
+    /// What changed on the host since the node's last call: value records of the keys it declared
+    /// (by its own key ids) and event records of the events posted ([`codec`]). Valid during the
+    /// call only.
     pub values: *const u8,
     /// Bytes at `values`.
     pub values_len: usize,
@@ -303,6 +308,7 @@ pub struct TickInput {
 impl Default for TickInput {
     fn default() -> Self {
         TickInput {
+            struct_size: std::mem::size_of::<TickInput>() as u32,
             t: 0.0,
             dt: 0.0,
             scope_start: 0.0,
@@ -325,6 +331,8 @@ impl Default for TickInput {
 #[repr(C)]
 #[derive(Debug, Clone, Copy)]
 pub struct TickOutput {
+    /// `size_of::<TickOutput>()` as the host built it: a plugin writes only the fields it covers.
+    pub struct_size: u32,
     /// [`STATUS_RUNNING`], [`STATUS_SUCCESS`] or [`STATUS_FAILURE`].
     pub status: u8,
     /// Bit `i` set: `commands[i]` is a new command for arm `i`.
@@ -341,6 +349,7 @@ pub struct TickOutput {
 impl Default for TickOutput {
     fn default() -> Self {
         TickOutput {
+            struct_size: std::mem::size_of::<TickOutput>() as u32,
             status: STATUS_FAILURE,
             command_mask: 0,
             commands: [CommandPod::default(); MAX_ARMS],
@@ -407,7 +416,14 @@ macro_rules! export_plugin {
                 host_major: u16,
                 host_minor: u16,
             ) -> *const $crate::PluginTable {
-                $crate::plugin_entry(&PLUGIN, create, host_major, host_minor, || $package)
+                $crate::plugin_entry(
+                    &PLUGIN,
+                    create,
+                    host_major,
+                    host_minor,
+                    cfg!(panic = "abort"),
+                    || $package,
+                )
             }
         };
     };

@@ -5,6 +5,8 @@
 //! - `faulty.echo` reads one blackboard key of every value type (`PREFIX.bool`, `.number`, `.text`,
 //!   `.vector`, `.pose`, `.classes`) and writes each back, changed in a known way, to the same name
 //!   with `.back` appended: the round trip of every type across the boundary, both directions.
+//! - `faulty.saw` is true once an event of a kind was posted since its scope began: events posted by
+//!   the host's nodes reach a plugin's.
 
 use serde::Deserialize;
 use sous_api::nalgebra::{Translation3, UnitQuaternion};
@@ -37,7 +39,41 @@ impl Package for FaultyPackage {
             "faulty.echo",
             "Reads a key of every value type and writes each back, changed, under `NAME.back`.",
             Echo::new,
+        )?;
+        r.condition(
+            "faulty.saw",
+            "True once an event of the given kind was posted since the enclosing scope began.",
+            Saw::new,
         )
+    }
+}
+
+/// Parameters of `faulty.saw`.
+#[derive(Debug, Deserialize, NodeParams)]
+#[serde(deny_unknown_fields)]
+pub struct SawParams {
+    /// The event kind.
+    #[param(event, example = "ping")]
+    event: String,
+}
+
+/// Whether an event was posted since the scope began.
+#[derive(Debug)]
+pub struct Saw {
+    event: sous_api::EventKind,
+}
+
+impl Saw {
+    fn new(p: SawParams, ctx: &mut BuildContext<'_>) -> Result<Self, BuildError> {
+        Ok(Saw {
+            event: ctx.event(&p.event),
+        })
+    }
+}
+
+impl sous_api::Condition for Saw {
+    fn check(&mut self, ctx: &mut TickContext<'_>) -> Result<bool, NodeError> {
+        Ok(ctx.blackboard.event_since(self.event, ctx.scope_start))
     }
 }
 
