@@ -134,3 +134,47 @@ pub fn load_required(tree: &Path, registry: &mut Registry) -> Result<(), CliErro
     }
     Ok(())
 }
+
+/// Loads every plugin library found on the search path (as `search_path` of no tree gives it:
+/// `SOUS_PLUGIN_PATH`, `./plugins`, beside the executable) whose package is not registered yet, for
+/// `sous nodes`. A library that is not a sous plugin, or is refused, is skipped with a warning: the
+/// listing shows what can be used.
+pub fn load_discovered(registry: &mut Registry) -> Vec<String> {
+    let mut warnings = Vec::new();
+    // The libraries of packages already registered (built in, or given with --plugin) are not
+    // loaded again.
+    let mut seen: std::collections::BTreeSet<std::ffi::OsString> = registry
+        .packages()
+        .iter()
+        .map(|p| library_file_name(&p.id).into())
+        .collect();
+    let (prefix, suffix) = (std::env::consts::DLL_PREFIX, std::env::consts::DLL_SUFFIX);
+    for dir in search_path(Path::new("")) {
+        let Ok(entries) = std::fs::read_dir(&dir) else {
+            continue;
+        };
+        let mut files: Vec<PathBuf> = entries
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| {
+                p.is_file()
+                    && p.file_name()
+                        .and_then(|n| n.to_str())
+                        .is_some_and(|n| n.starts_with(prefix) && n.ends_with(suffix))
+            })
+            .collect();
+        files.sort();
+        for path in files {
+            // The same library in two build profiles: the first folder searched wins.
+            let Some(name) = path.file_name().map(|n| n.to_os_string()) else {
+                continue;
+            };
+            if !seen.insert(name) {
+                continue;
+            }
+            if let Err(e) = load_plugin(&path, registry) {
+                warnings.push(format!("skipped: {e}"));
+            }
+        }
+    }
+    warnings
+}

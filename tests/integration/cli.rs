@@ -569,3 +569,35 @@ fn a_condition_reading_a_key_nothing_writes_is_a_located_error() {
         "{err}"
     );
 }
+
+#[test]
+fn nodes_lists_the_plugins_found_on_the_search_path() {
+    let out = sous_with_plugins(&["nodes", "--json"]);
+    let (_, err) = text(&out);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let nodes = json["nodes"].as_array().unwrap();
+    let speed = nodes
+        .iter()
+        .find(|n| n["name"] == "edge.knife_speed")
+        .expect("the sensor plugin's node is listed");
+    assert_eq!(speed["kind"], "sensor");
+    assert_eq!(speed["origin"], "plugin");
+    assert_eq!(
+        speed["path"],
+        plugin_path("sous.edge").to_str().unwrap(),
+        "with the library it came from"
+    );
+    // The plugin built for the previous ABI is skipped, and says why.
+    assert!(err.contains("built for sous plugin ABI 1.0"), "{err}");
+    let out = sous_with_plugins(&["nodes", "--json", "--no-search"]);
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(
+        json["nodes"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|n| n["origin"] == "builtin"),
+        "--no-search lists the built-ins only"
+    );
+}

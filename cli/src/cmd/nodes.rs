@@ -10,6 +10,11 @@ pub struct Args {
     /// Load a plugin library (repeatable).
     #[arg(long = "plugin", value_name = "PATH")]
     plugins: Vec<PathBuf>,
+    /// List only the built-in packages and those given with `--plugin`, not the plugins found on
+    /// the plugin search path (`SOUS_PLUGIN_PATH`, `./plugins`, beside the `sous` executable).
+    /// `--markdown` and `--check` never search.
+    #[arg(long)]
+    no_search: bool,
     /// Print the documentation of every node kind as Markdown.
     #[arg(long)]
     markdown: bool,
@@ -83,7 +88,14 @@ fn registry_json(registry: &Registry) -> serde_json::Value {
 
 /// Runs the command.
 pub fn run(args: Args) -> CliResult {
-    let registry = crate::packages::registry(&args.plugins)?;
+    let mut registry = crate::packages::registry(&args.plugins)?;
+    // The generated documentation and the schema check are of what is named: built-ins and
+    // `--plugin` libraries, never whatever happens to be built beside the executable.
+    if !(args.no_search || args.markdown || args.check) {
+        for w in crate::packages::load_discovered(&mut registry) {
+            eprintln!("{w}");
+        }
+    }
     if args.check {
         let problems = registry.check_entries();
         for p in &problems {
