@@ -531,9 +531,11 @@ impl Handle {
                 }?;
                 id = Some(declared);
             }
+            // A key the node holds without having declared a use neither needs a writer nor counts
+            // as one.
             let id = match id {
                 Some(id) => id,
-                None => ctx.uses(key_name, *ty, KeyAccess::Write)?,
+                None => ctx.uses(key_name, *ty, KeyAccess::ReadIfSet)?,
             };
             h.keys.push(id);
             h.seen.push(0);

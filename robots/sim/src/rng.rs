@@ -1,24 +1,29 @@
-//! The per-sample noise stream: a `rand_chacha::ChaCha8Rng` of its own, seeded from the episode's
-//! ChaCha8 stream, so that a seed fixes every sample on every platform. The episode stream draws the
-//! episode (food, bias, gains); each [`Noise`] feeds one sensor's or the microphones' noise sources
-//! (44.1 kHz for the audio). ChaCha8 makes a 64-bit word in about a nanosecond, which the audio
-//! engine's few draws per frame can afford; the distributions below are this module's own math on
-//! top of its uniform draws, so they do not depend on `rand`'s distribution code.
+//! The per-sample noise stream: xoshiro256++ from the maintained `rand_xoshiro` crate, seeded from
+//! the episode's ChaCha8 stream, so that a seed fixes every sample on every platform. ChaCha8 draws
+//! the episode (food, bias, gains); each [`Noise`] feeds one sensor's or the microphones' noise
+//! sources at up to 44.1 kHz, where a generator of a few cycles a word keeps the simulator fast
+//! (ChaCha8 here made the whole simulator about 10 % slower). The distributions below are this
+//! module's own math on top of its 64-bit words, so they do not depend on `rand`'s distribution code.
 
 use rand::{Rng, RngCore, SeedableRng};
-use rand_chacha::ChaCha8Rng;
+use rand_xoshiro::Xoshiro256PlusPlus;
 
-/// A seeded noise generator: ChaCha8 with uniform, normal and exponential draws.
+/// A seeded noise generator: xoshiro256++ with uniform, normal and exponential draws.
 #[derive(Debug, Clone)]
 pub struct Noise {
-    rng: ChaCha8Rng,
+    rng: Xoshiro256PlusPlus,
 }
 
 impl Noise {
-    /// Seeded from another generator (32 bytes of its stream make this one's seed).
+    /// Seeded from another generator: four of its 64-bit words (each made odd, so the state is never
+    /// zero) are the state.
     pub fn from_rng(rng: &mut impl RngCore) -> Noise {
+        let mut seed = [0u8; 32];
+        for chunk in seed.chunks_exact_mut(8) {
+            chunk.copy_from_slice(&(rng.random::<u64>() | 1).to_le_bytes());
+        }
         Noise {
-            rng: ChaCha8Rng::from_rng(rng),
+            rng: Xoshiro256PlusPlus::from_seed(seed),
         }
     }
 
@@ -31,7 +36,7 @@ impl Noise {
     /// Uniform in [0, 1), with 53 random bits.
     #[inline]
     pub fn uniform(&mut self) -> f64 {
-        self.rng.random::<f64>()
+        (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
     }
 
     /// Uniform in [-1, 1).
@@ -67,6 +72,36 @@ mod tests {
 
     fn noise(seed: u64) -> Noise {
         Noise::from_rng(&mut ChaCha8Rng::seed_from_u64(seed))
+    }
+
+    /// xoshiro256++ as its authors publish it (Blackman & Vigna), seeded as `from_rng` seeds.
+    fn reference(seed: u64, n: usize) -> Vec<u64> {
+        use rand::Rng;
+        let mut episode = ChaCha8Rng::seed_from_u64(seed);
+        let mut s = [0u64; 4];
+        for v in &mut s {
+            *v = episode.random::<u64>() | 1;
+        }
+        (0..n)
+            .map(|_| {
+                let result = (s[0].wrapping_add(s[3])).rotate_left(23).wrapping_add(s[0]);
+                let t = s[1] << 17;
+                s[2] ^= s[0];
+                s[3] ^= s[1];
+                s[1] ^= s[2];
+                s[0] ^= s[3];
+                s[2] ^= t;
+                s[3] = s[3].rotate_left(45);
+                result
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_stream_is_the_published_xoshiro256_plus_plus() {
+        let mut n = noise(11);
+        let ours: Vec<u64> = (0..1000).map(|_| n.next_u64()).collect();
+        assert_eq!(ours, reference(11, 1000));
     }
 
     #[test]
