@@ -1,15 +1,20 @@
 //! The lean API of sous.
 //!
 //! Every skill, monitor and backend crate depends on this crate and nothing heavier: it holds the
-//! observation and command types of one control cycle, the [`Backend`] trait, the node traits
-//! ([`Skill`], [`Condition`], [`Monitor`]) with their lifecycle, the typed [`Blackboard`], and the
-//! parameter schemas ([`NodeSpec`], [`ParamSpec`]) that the registry uses to validate a tree before
+//! observation and command types of one control cycle, the [`Backend`] trait and the
+//! [`BackendKind`] a setup file names, the node traits ([`Skill`], [`Condition`], [`Monitor`],
+//! [`Sensor`]) with their lifecycle, the typed [`Blackboard`], and the parameter schemas
+//! ([`NodeSpec`], [`ParamSpec`], [`NodeParams`]) that the registry uses to validate a tree before
 //! anything moves. It does not know how trees are parsed, how plugins are loaded, or which backend
 //! runs: a skill crate compiled against it links none of that.
 //!
 //! A node kind is made of a [`NodeSpec`] (name, kind, documented parameters) and a [`Factory`] that
-//! builds the node from its validated parameters, given as RON text. Packages of node kinds implement
-//! [`Package`] and register through a [`Registrar`].
+//! builds the node from its validated parameters, given as RON text; the typed registration on
+//! `dyn Registrar` (`r.skill(name, summary, build)`) makes both from a parameter struct. While it is
+//! built, a node declares through its [`BuildContext`] the blackboard keys it reads and writes and
+//! the sensor streams it subscribes to. Packages of node kinds (and of backends) implement
+//! [`Package`] and register through a [`Registrar`]: the same package links into `sous` or, with
+//! `sous-plugin-sdk`'s `export_plugin!`, becomes a plugin library.
 //!
 //! nalgebra is re-exported so that skills and backends agree on its version.
 
