@@ -86,11 +86,7 @@ fn record_uses(
     param_spans: &[(String, Span)],
 ) {
     for key in ctx.take_key_uses() {
-        let span = key
-            .param
-            .as_ref()
-            .and_then(|p| param_spans.iter().find(|(n, _)| n == p).map(|(_, s)| *s))
-            .unwrap_or(span);
+        let span = param_span(key.param.as_deref(), span, param_spans);
         uses.push(LocatedUse {
             key,
             node: node.to_string(),
@@ -100,12 +96,17 @@ fn record_uses(
     }
 }
 
-/// Where a build error points: at the parameter it names, when the node has it, else at the node.
-fn locate(err: &BuildError, span: Span, param_spans: &[(String, Span)]) -> Span {
-    err.param
-        .as_ref()
+/// Where a problem with parameter `param` points: at that parameter when the node's file gives it,
+/// else at the node (`span`).
+fn param_span(param: Option<&str>, span: Span, param_spans: &[(String, Span)]) -> Span {
+    param
         .and_then(|p| param_spans.iter().find(|(n, _)| n == p).map(|(_, s)| *s))
         .unwrap_or(span)
+}
+
+/// Where a build error points: at the parameter it names, when the node has it, else at the node.
+fn locate(err: &BuildError, span: Span, param_spans: &[(String, Span)]) -> Span {
+    param_span(err.param.as_deref(), span, param_spans)
 }
 
 /// Builds every sensor, leaf and monitor of a loaded tree, then checks that every blackboard key a
