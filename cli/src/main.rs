@@ -4,6 +4,7 @@ mod cmd;
 mod error;
 mod packages;
 mod robot;
+mod values;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;

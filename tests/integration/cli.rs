@@ -219,7 +219,12 @@ fn run_writes_a_summary_and_a_recording_foxglove_can_read() {
     for msg in mcap::MessageStream::new(&bytes).unwrap() {
         let msg = msg.unwrap();
         *topics.entry(msg.channel.topic.clone()).or_default() += 1;
-        serde_json::from_slice::<serde_json::Value>(&msg.data).expect("messages are JSON");
+        // Audio is binary (CDR); every other topic is JSON.
+        if msg.channel.topic == "/sous/audio" {
+            assert_eq!(msg.channel.message_encoding, "cdr");
+        } else {
+            serde_json::from_slice::<serde_json::Value>(&msg.data).expect("messages are JSON");
+        }
     }
     assert_eq!(topics.get("/sous/arms"), Some(&51), "{topics:?}");
     assert_eq!(topics.get("/sous/tree"), Some(&51), "{topics:?}");
@@ -487,6 +492,9 @@ fn a_sensor_plugin_stream_feeds_a_monitor_of_another_plugin_and_is_recorded() {
     let mut peak_written = false;
     for msg in mcap::MessageStream::new(&bytes).unwrap() {
         let msg = msg.unwrap();
+        if msg.channel.message_encoding != "json" {
+            continue;
+        }
         let v: serde_json::Value = serde_json::from_slice(&msg.data).unwrap();
         if msg.channel.topic == "/sous/stream/knife_edge_speed" {
             assert_eq!(
@@ -600,4 +608,98 @@ fn nodes_lists_the_plugins_found_on_the_search_path() {
             .all(|n| n["origin"] == "builtin"),
         "--no-search lists the built-ins only"
     );
+}
+
+/// Starts `sous run` on the cutting tree and returns once the run has begun (its first line of
+/// progress is out: the signal handlers are in place and the robot is moving).
+fn start_cutting(extra: &[&str]) -> std::process::Child {
+    use std::io::BufRead;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_sous"))
+        .current_dir(project_root())
+        .args([
+            "run",
+            "trees/cut.ron",
+            "--food",
+            "cucumber",
+            "--slices",
+            "3",
+        ])
+        .args(extra)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("sous runs");
+    let stdout = child.stdout.take().unwrap();
+    let mut lines = std::io::BufReader::new(stdout).lines();
+    let first = lines.next().unwrap().unwrap();
+    assert!(first.starts_with("running"), "{first}");
+    // Keep reading so that a full pipe never blocks the run.
+    std::thread::spawn(move || for _ in lines {});
+    child
+}
+
+/// Waits for a child at most `limit`, killing it if it takes longer.
+fn wait_at_most(
+    child: &mut std::process::Child,
+    limit: std::time::Duration,
+) -> std::process::ExitStatus {
+    let start = std::time::Instant::now();
+    loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            return status;
+        }
+        if start.elapsed() > limit {
+            let _ = child.kill();
+            panic!("sous did not end within {limit:?}");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+}
+
+#[test]
+fn sigint_and_sigterm_halt_the_tree_hold_the_arms_and_exit_1() {
+    for signal in ["-INT", "-TERM"] {
+        let dir = scratch();
+        let record = dir.join("run.mcap");
+        let mut child = start_cutting(&["--record", record.to_str().unwrap()]);
+        std::thread::sleep(std::time::Duration::from_millis(300));
+        let sent = Command::new("kill")
+            .args([signal, &child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(sent.success());
+        let status = wait_at_most(&mut child, std::time::Duration::from_secs(20));
+        let mut err = String::new();
+        std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut err).unwrap();
+        assert_eq!(status.code(), Some(1), "{signal}: {err}");
+        assert!(
+            err.contains("a signal (SIGINT or SIGTERM) halted the tree"),
+            "{err}"
+        );
+        // The recording was closed: it has its summary and footer.
+        let bytes = std::fs::read(&record).unwrap();
+        let summary = mcap::Summary::read(&bytes).unwrap();
+        assert!(summary.is_some_and(|s| s.stats.is_some_and(|st| st.message_count > 0)));
+    }
+}
+
+#[test]
+fn a_recording_killed_with_sigkill_is_readable_up_to_its_last_flush() {
+    let dir = scratch();
+    let record = dir.join("killed.mcap");
+    let mut child = start_cutting(&["--record", record.to_str().unwrap()]);
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let bytes = std::fs::read(&record).unwrap();
+    let mut arms = 0;
+    let mut last = 0;
+    for msg in mcap::MessageStream::new(&bytes).unwrap() {
+        let msg = msg.expect("every message up to the last flush reads");
+        if msg.channel.topic == "/sous/arms" {
+            arms += 1;
+            last = last.max(msg.log_time);
+        }
+    }
+    assert!(arms > 0 && last > 0, "{arms} arm messages");
 }

@@ -2,35 +2,16 @@
 //! uncuttable food stops with a clear failure below the safety limit, and the failure branches run
 //! when the simulator produces their fault.
 
-use sous_api::{Backend, Package};
+use sous_api::Backend;
 use sous_framework::build::build_tree;
 use sous_framework::engine::TransitionKind;
 use sous_framework::executor::{Executor, Progress, RunOptions, RunReport, RunStatus};
-use sous_framework::{LoadOptions, Origin, Registry, load_tree};
+use sous_framework::{LoadOptions, load_tree};
 use sous_sim::{SimBackend, SimOptions};
 use std::path::{Path, PathBuf};
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
-}
-
-fn registry() -> Registry {
-    let mut r = Registry::with_core();
-    let packages: [&dyn Package; 3] = [
-        &sous_slice_dmp::skill::DmpPackage,
-        &sous_skills_motion::MotionPackage,
-        &sous_monitors_force::ForcePackage,
-    ];
-    for p in packages {
-        r.add_package(
-            p,
-            Origin::Builtin {
-                package: p.id().to_string(),
-            },
-        )
-        .unwrap();
-    }
-    r
 }
 
 /// Runs `tree` (relative to the repository) on the simulator with `food` and `seed`; `each` sees every
@@ -41,6 +22,18 @@ pub fn run_tree(
     food: &str,
     seed: u64,
     overrides: &[(&str, &str)],
+    each: impl FnMut(&SimBackend, f64, &sous_api::Blackboard),
+) -> (RunReport, SimBackend, Vec<String>) {
+    run_tree_until(tree, food, seed, overrides, None, each)
+}
+
+/// [`run_tree`], with a flag that halts the run once `each` sets it (as a signal does).
+fn run_tree_until(
+    tree: &str,
+    food: &str,
+    seed: u64,
+    overrides: &[(&str, &str)],
+    interrupt: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
     mut each: impl FnMut(&SimBackend, f64, &sous_api::Blackboard),
 ) -> (RunReport, SimBackend, Vec<String>) {
     let sim = SimBackend::from_setup_file_with(
@@ -56,7 +49,7 @@ pub fn run_tree(
     let info = sim.info().clone();
     // The limits the robot's setup file states, as `sous run` uses them.
     let safety = sim.setup().safety.clone();
-    let reg = registry();
+    let reg = crate::support::builtin_registry();
     let mut ov: Vec<(String, String)> = overrides
         .iter()
         .map(|(a, b)| (a.to_string(), b.to_string()))
@@ -71,25 +64,19 @@ pub fn run_tree(
     let built = build_tree(&loaded, &reg, &info, &root()).unwrap_or_else(|d| panic!("{d}"));
     let paths = loaded.leaves.iter().map(|l| l.path.clone()).collect();
     let started = std::cell::RefCell::new(Vec::new());
-    let mut ex = Executor::new(
-        sim,
-        built,
-        paths,
-        RunOptions {
-            max_time: 240.0,
-            safety,
-        },
-    )
-    .unwrap()
-    .with_observer(|p| {
-        if let Progress::Leaf {
-            transition, path, ..
-        } = p
-            && transition.kind == TransitionKind::Started
-        {
-            started.borrow_mut().push(path.to_string());
-        }
-    });
+    let mut options = RunOptions::new(240.0, safety);
+    options.interrupt = interrupt;
+    let mut ex = Executor::new(sim, built, paths, options)
+        .unwrap()
+        .with_observer(|p| {
+            if let Progress::Leaf {
+                transition, path, ..
+            } = p
+                && transition.kind == TransitionKind::Started
+            {
+                started.borrow_mut().push(path.to_string());
+            }
+        });
     while ex.step().is_none() {
         each(ex.backend(), ex.backend().now(), ex.blackboard());
     }
@@ -244,7 +231,7 @@ fn chop_ron_chops_tofu_straight_down_with_the_same_skills() {
         "no DMP in this style"
     );
     let slices = sim.ground_truth().unwrap().slices;
-    assert_eq!(slices.len(), 4, "{slices:?}");
+    assert_eq!(slices.len(), 3, "{slices:?}");
     for t in &slices {
         assert!(
             (t - 0.015).abs() <= 0.003,
@@ -253,4 +240,44 @@ fn chop_ron_chops_tofu_straight_down_with_the_same_skills() {
         );
     }
     assert!(report.peak_force[0] < 35.0);
+}
+
+#[test]
+fn a_run_halted_while_slicing_ends_holding_with_the_push_ramped_down_through_the_envelope() {
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let flag = Arc::new(AtomicBool::new(false));
+    let set = Arc::clone(&flag);
+    let mut slicing_since = None;
+    let (report, sim, started) = run_tree_until(
+        "trees/cut.ron",
+        "cucumber",
+        1,
+        &[],
+        Some(Arc::clone(&flag)),
+        |sim, t, _| {
+            // Halt one second into the first slice, with the knife pushed into the food.
+            let knife = sim.tool_pose(0).unwrap().translation.z;
+            let pushing = sim.last_commands()[0].target.translation.z < knife - 0.01;
+            if pushing && slicing_since.is_none() {
+                slicing_since = Some(t);
+            }
+            if slicing_since.is_some_and(|t0| t > t0 + 1.0) {
+                set.store(true, Ordering::Relaxed);
+            }
+        },
+    );
+    assert_eq!(report.status, RunStatus::Interrupted);
+    assert!(started.iter().any(|p| p.ends_with("slice_dmp")));
+    // The last command is the hold of the knife where it is, no push: the envelope ramped the
+    // push down (torque-rate limit) over the final cycles instead of dropping it at once.
+    let last = sim.last_commands()[0];
+    let pose = sim.tool_pose(0).unwrap();
+    assert!(
+        (last.target.translation.vector - pose.translation.vector).norm() < 1e-3,
+        "{last:?}"
+    );
+    assert_eq!(last.feedforward.force.norm(), 0.0);
+    assert!(report.envelope.torque_rate > 0, "{:?}", report.envelope);
+    assert!(report.peak_force[0] < 50.0);
 }

@@ -260,8 +260,9 @@ fn subtrees_come_from_included_files() {
         &dir,
     )
     .unwrap();
-    let ex = sous_framework::executor::Executor::new(backend, built, vec![], Default::default())
-        .unwrap();
+    let ex =
+        sous_framework::executor::Executor::new(backend, built, vec![], crate::support::options())
+            .unwrap();
     let (report, _) = ex.run();
     assert_eq!(report.status, RunStatus::Success);
     assert_eq!(*log.lock().unwrap(), ["start:main", "tick:main"]);
@@ -335,5 +336,27 @@ fn halting_a_skill_keeps_the_target_a_pre_empting_sibling_just_set() {
     assert!(
         cmd.target.translation.vector.z < pose.translation.vector.z - 1e-5,
         "b's target stands: {cmd:?} {pose:?}"
+    );
+}
+
+#[test]
+fn a_built_in_skill_that_panics_fails_holds_its_arm_and_the_tree_goes_on() {
+    let s = step_tree(
+        &tree_with_root(
+            r#"Fallback([Skill("probe", (name: "a", ticks: 10, moves: true, panic_at: 3)), Skill("probe", (name: "b"))])"#,
+        ),
+        &[],
+        20,
+    );
+    assert_eq!(
+        s.status,
+        RunStatus::Success,
+        "the fallback's second child ran"
+    );
+    assert_eq!(count(&s.log, "tick:b"), 1);
+    let (cmd, pose) = s.knife[2];
+    assert_eq!(
+        cmd.target, pose,
+        "the panicking skill's arm holds where it is"
     );
 }

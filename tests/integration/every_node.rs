@@ -5,35 +5,14 @@
 //! required parameter without an example, a default file that is not there) fails here, listing every
 //! node kind that did not build and why.
 
+use crate::support::builtin_registry;
 use sous_api::{
-    Backend, BackendInfo, Blackboard, BuildContext, Factory, Literal, Package, ParamSpec, ParamType,
+    Backend, BackendInfo, Blackboard, BuildContext, Factory, Literal, ParamSpec, ParamType,
 };
 use sous_framework::registry::Entry;
 use sous_framework::scripted::ScriptedBackend;
 use sous_framework::tree::params::{coerce, config_ron};
-use sous_framework::{Origin, Registry};
 use std::path::{Path, PathBuf};
-
-/// The registry `sous` makes (`cli/src/packages.rs`, without plugins): the core package and every
-/// built-in package.
-fn builtin_registry() -> Registry {
-    let mut registry = Registry::with_core();
-    let packages: [&dyn Package; 4] = [
-        &sous_slice_dmp::skill::DmpPackage,
-        &sous_skills_motion::MotionPackage,
-        &sous_monitors_force::ForcePackage,
-        &sous_sim::SimPackage,
-    ];
-    for p in packages {
-        let origin = Origin::Builtin {
-            package: p.id().to_string(),
-        };
-        registry
-            .add_package(p, origin)
-            .unwrap_or_else(|e| panic!("built-in package `{}`: {e}", p.id()));
-    }
-    registry
-}
 
 fn repository_root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")

@@ -12,6 +12,8 @@ mod cli;
 mod cutting;
 mod engine;
 mod every_node;
+mod fuzz;
+mod hostile;
 mod malformed;
 mod plugins;
 mod support;

@@ -48,7 +48,7 @@ fn run_to_end<'o>(
     backend: ScriptedBackend,
     built: sous_framework::build::BuiltTree,
 ) -> (RunStatus, usize, Executor<'o, ScriptedBackend>) {
-    let mut ex = Executor::new(backend, built, vec![], Default::default()).unwrap();
+    let mut ex = Executor::new(backend, built, vec![], crate::support::options()).unwrap();
     let mut cycles = 0;
     let status = loop {
         cycles += 1;
@@ -128,7 +128,7 @@ fn a_tree_runs_a_plugin_skill_and_a_plugin_monitor() {
     .unwrap();
     let built = build_tree(&tree, &reg, &info, &dir).unwrap();
     let mut ys = Vec::new();
-    let mut ex = Executor::new(backend, built, vec![], Default::default()).unwrap();
+    let mut ex = Executor::new(backend, built, vec![], crate::support::options()).unwrap();
     let status = loop {
         if let Some(s) = ex.step() {
             break s;
@@ -238,7 +238,7 @@ fn a_panicking_plugin_fails_its_node_holds_its_arm_and_the_tree_goes_on() {
     .unwrap();
     let paths = tree.leaves.iter().map(|l| l.path.clone()).collect();
     let built = build_tree(&tree, &reg, &info, &dir).unwrap();
-    let mut ex = Executor::new(backend, built, paths, Default::default()).unwrap();
+    let mut ex = Executor::new(backend, built, paths, crate::support::options()).unwrap();
     let mut cycles = 0;
     let status = loop {
         cycles += 1;
@@ -461,7 +461,7 @@ impl sous_api::BackendKind for NetKind {
         }
         Ok(sous_api::BackendDescription {
             info: sous_api::Backend::info(&ScriptedBackend::bimanual()).clone(),
-            safety: sous_api::SafetyLimits::default(),
+            safety: sous_api::SafetyLimits::reference(),
         })
     }
 

@@ -26,6 +26,7 @@ struct ProbeConfig {
     succeed: bool,
     fail_first: u32,
     moves: bool,
+    panic_at: u32,
 }
 
 /// A skill that runs for `ticks` ticks and then succeeds (or fails), logging each call.
@@ -57,6 +58,9 @@ impl Skill for Probe {
     fn tick(&mut self, ctx: &mut TickContext<'_>) -> Result<Status, NodeError> {
         self.log("tick");
         self.count += 1;
+        if self.count == self.c.panic_at {
+            panic!("probe {} panics on tick {}", self.c.name, self.count);
+        }
         if self.c.moves {
             let pose = ctx.obs.arms[0].pose;
             let mut target = pose;
@@ -181,6 +185,15 @@ impl Package for TestPackage {
                         "Moves arm 0 down while running.",
                     ),
                     ParamSpec::optional(
+                        "panic_at",
+                        ParamType::Integer {
+                            min: Some(0),
+                            max: None,
+                        },
+                        Literal::Integer(0),
+                        "The tick on which it panics (0: never).",
+                    ),
+                    ParamSpec::optional(
                         "speed",
                         ParamType::range(0.0, 1.0),
                         Literal::Number(0.1),
@@ -196,6 +209,7 @@ impl Package for TestPackage {
                     succeed: bool,
                     fail_first: u32,
                     moves: bool,
+                    panic_at: u32,
                     #[allow(dead_code, reason = "declared to test bounds, not used")]
                     speed: f64,
                 }
@@ -207,6 +221,7 @@ impl Package for TestPackage {
                     succeed: w.succeed,
                     fail_first: w.fail_first,
                     moves: w.moves,
+                    panic_at: w.panic_at,
                 };
                 let arms = if c.moves { vec![0] } else { vec![] };
                 Ok(Box::new(Probe {
@@ -334,10 +349,7 @@ pub fn step_tree(text: &str, overrides: &[(&str, &str)], max: usize) -> Stepped 
         backend,
         built,
         paths,
-        RunOptions {
-            max_time: max as f64 * 0.001,
-            ..Default::default()
-        },
+        RunOptions::new(max as f64 * 0.001, sous_api::SafetyLimits::reference()),
     )
     .unwrap();
     let mut out = Stepped {
@@ -363,7 +375,33 @@ pub fn step_tree(text: &str, overrides: &[(&str, &str)], max: usize) -> Stepped 
     out
 }
 
+/// Run options for tests: a 600 s limit within the reference safety limits.
+pub fn options() -> RunOptions {
+    RunOptions::new(600.0, sous_api::SafetyLimits::reference())
+}
+
 /// How many entries of the log equal `what`.
 pub fn count(log: &[String], what: &str) -> usize {
     log.iter().filter(|l| *l == what).count()
+}
+
+/// The registry `sous` makes (`cli/src/packages.rs`, without plugins): the core package and every
+/// built-in package.
+pub fn builtin_registry() -> Registry {
+    let mut registry = Registry::with_core();
+    let packages: [&dyn Package; 4] = [
+        &sous_slice_dmp::skill::DmpPackage,
+        &sous_skills_motion::MotionPackage,
+        &sous_monitors_force::ForcePackage,
+        &sous_sim::SimPackage,
+    ];
+    for p in packages {
+        let origin = Origin::Builtin {
+            package: p.id().to_string(),
+        };
+        registry
+            .add_package(p, origin)
+            .unwrap_or_else(|e| panic!("built-in package `{}`: {e}", p.id()));
+    }
+    registry
 }

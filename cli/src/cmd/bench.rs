@@ -22,14 +22,14 @@ enum What {
 
 #[derive(Debug, clap::Args)]
 struct TreeArgs {
-    /// Leaves per tree.
-    #[arg(long, default_value_t = 100)]
+    /// Leaves per tree (1 to 10000).
+    #[arg(long, default_value_t = 100, value_parser = crate::values::bench_nodes)]
     nodes: usize,
-    /// Ticks per repeat.
-    #[arg(long, default_value_t = 100_000)]
+    /// Ticks per repeat (1 to 10000000).
+    #[arg(long, default_value_t = 100_000, value_parser = crate::values::bench_ticks)]
     ticks: usize,
-    /// Repeats; the median is printed.
-    #[arg(long, default_value_t = 5)]
+    /// Repeats (1 to 100); the median is printed.
+    #[arg(long, default_value_t = 5, value_parser = crate::values::bench_repeats)]
     repeats: usize,
 }
 

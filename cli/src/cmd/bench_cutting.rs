@@ -32,14 +32,14 @@ pub struct Args {
     /// The robot's setup file.
     #[arg(long, default_value = crate::robot::DEFAULT_SETUP)]
     robot: PathBuf,
-    /// Trials per food (seeds 1, 2, …).
-    #[arg(long, default_value_t = 5)]
+    /// Trials per food (1 to 1000; seeds 1, 2, …).
+    #[arg(long, default_value_t = 5, value_parser = crate::values::bench_runs)]
     trials: u64,
-    /// Slices per trial.
-    #[arg(long, default_value_t = 3)]
+    /// Slices per trial (1 to 100).
+    #[arg(long, default_value_t = 3, value_parser = crate::values::bench_slices)]
     slices: u32,
     /// Only these foods (comma-separated); by default every food of Table II that `foods/` has.
-    #[arg(long, value_delimiter = ',')]
+    #[arg(long, value_delimiter = ',', value_parser = crate::values::food)]
     foods: Vec<String>,
 }
 
@@ -77,10 +77,7 @@ fn trial(args: &Args, food: &str, seed: u64, fixed: bool) -> Result<(Vec<f64>, b
     let loaded = load_and_build(&tree_args, false)?;
     let backend = loaded.open_robot(&tree_args)?;
     let paths: Vec<String> = loaded.tree.leaves.iter().map(|l| l.path.clone()).collect();
-    let options = RunOptions {
-        max_time: 300.0,
-        safety: loaded.description.safety.clone(),
-    };
+    let options = RunOptions::new(300.0, loaded.description.safety.clone());
     let dmp_starts = Rc::new(RefCell::new(Vec::new()));
     let starts = Rc::clone(&dmp_starts);
     let executor = Executor::new(backend, loaded.built, paths, options)

@@ -11,16 +11,16 @@ pub struct Args {
     #[arg(long, default_value = "robots/sim.ron")]
     pub setup: PathBuf,
     /// The food to cut.
-    #[arg(long, default_value = "cucumber")]
+    #[arg(long, default_value = "cucumber", value_parser = crate::values::food)]
     pub food: String,
-    /// Slices per episode.
-    #[arg(long, default_value_t = 3)]
-    pub slices: usize,
-    /// Slice thickness (m).
-    #[arg(long, default_value_t = 0.01)]
+    /// Slices per episode (1 to 100).
+    #[arg(long, default_value_t = 3, value_parser = crate::values::bench_slices)]
+    pub slices: u32,
+    /// Slice thickness (m, 0.001 to 0.5).
+    #[arg(long, default_value_t = 0.01, allow_negative_numbers = true, value_parser = crate::values::thickness)]
     pub thickness: f64,
-    /// Episodes to run (seeds `seed`, `seed + 1`, …).
-    #[arg(long, default_value_t = 3)]
+    /// Episodes to run (1 to 1000; seeds `seed`, `seed + 1`, …).
+    #[arg(long, default_value_t = 3, value_parser = crate::values::bench_runs)]
     pub runs: u64,
     /// First seed.
     #[arg(long, default_value_t = 1)]
@@ -29,14 +29,9 @@ pub struct Args {
 
 /// Runs the command.
 pub fn run(args: Args) -> CliResult {
-    if args.runs == 0 || args.slices == 0 || args.thickness.is_nan() || args.thickness <= 0.0 {
-        return Err(CliError::BadInput(
-            "--runs and --slices must be positive, --thickness > 0".into(),
-        ));
-    }
     let plan = sous_sim::scripted::CutPlan {
         thickness: args.thickness,
-        slices: args.slices,
+        slices: args.slices as usize,
         ..Default::default()
     };
     println!(
@@ -46,7 +41,7 @@ pub fn run(args: Args) -> CliResult {
     let mut factors = Vec::new();
     for i in 0..args.runs {
         let options = sous_sim::SimOptions {
-            seed: args.seed + i,
+            seed: args.seed.wrapping_add(i),
             food: Some(args.food.clone()),
             ..Default::default()
         };

@@ -20,13 +20,13 @@ pub struct TreeArgs {
     #[arg(long = "set", value_name = "NAME=VALUE")]
     pub set: Vec<String>,
     /// The food on the board; also sets the tree's `food` parameter when it has one.
-    #[arg(long)]
+    #[arg(long, value_parser = crate::values::food)]
     pub food: Option<String>,
-    /// Shorthand for `--set slices=N`.
-    #[arg(long)]
+    /// Shorthand for `--set slices=N` (1 to 500).
+    #[arg(long, value_parser = crate::values::slices)]
     pub slices: Option<u32>,
-    /// Shorthand for `--set thickness=M` (metres).
-    #[arg(long)]
+    /// Shorthand for `--set thickness=M` (metres, 0.001 to 0.5, and at most the food's length).
+    #[arg(long, allow_negative_numbers = true, value_parser = crate::values::thickness)]
     pub thickness: Option<f64>,
     /// Random seed of the simulator.
     #[arg(long, default_value_t = 1)]
@@ -112,6 +112,9 @@ pub fn load_and_build(args: &TreeArgs, library: bool) -> Result<Loaded, CliError
     let tree = load_tree(&args.tree, &registry, &options)
         .map_err(|d| CliError::BadInput(d.to_string().trim_end().to_string()))?;
     let root = project_root(&Arc::clone(&tree.file));
+    if let Some(t) = args.thickness {
+        check_thickness(t, &tree, &root)?;
+    }
     let built = build_tree(&tree, &registry, &info, &root)
         .map_err(|d| CliError::BadInput(d.to_string().trim_end().to_string()))?;
     Ok(Loaded {
@@ -121,4 +124,39 @@ pub fn load_and_build(args: &TreeArgs, library: bool) -> Result<Loaded, CliError
         built,
         setup: args.robot.clone(),
     })
+}
+
+/// `--thickness` against the food the tree cuts: at most the food's shortest length. The food file
+/// is the tree's `phi_from` parameter when it has one, else `foods/<food>.ron` of the project; when
+/// neither names a readable food file, the static range of `--thickness` is all that is checked
+/// here (building the tree reports a food file it cannot read).
+fn check_thickness(t: f64, tree: &LoadedTree, root: &std::path::Path) -> Result<(), CliError> {
+    let text = |name: &str| {
+        tree.params.iter().find_map(|(n, v)| match v {
+            sous_api::Literal::Text(s) if n == name && !s.is_empty() => Some(s.clone()),
+            _ => None,
+        })
+    };
+    let file = text("phi_from").or_else(|| text("food").map(|f| format!("foods/{f}.ron")));
+    let Some(file) = file else {
+        return Ok(());
+    };
+    let path = root.join(file);
+    let Ok(food) = sous_sim::FoodSpec::from_file(&path) else {
+        return Ok(());
+    };
+    let length = match &food.shape {
+        sous_sim::food::Shape::Cylinder { length, .. }
+        | sous_sim::food::Shape::Cone { length, .. }
+        | sous_sim::food::Shape::Ellipsoid { length, .. }
+        | sous_sim::food::Shape::Block { length, .. } => length.1 / 1000.0,
+    };
+    if t > length {
+        return Err(CliError::BadInput(format!(
+            "--thickness {t}: longer than the shortest {} ({length} m, {})",
+            food.name,
+            path.display()
+        )));
+    }
+    Ok(())
 }

@@ -34,11 +34,11 @@ struct FitArgs {
     /// The DMP file to write (RON).
     #[arg(long)]
     out: PathBuf,
-    /// Ridge regularisation λ.
-    #[arg(long, default_value_t = 1e-3)]
+    /// Ridge regularisation λ (0 to 1e6).
+    #[arg(long, default_value_t = 1e-3, value_parser = crate::values::lambda)]
     lambda: f64,
-    /// Number of Gaussian basis functions (the minimum-jerk basis comes on top).
-    #[arg(long, default_value_t = 19)]
+    /// Number of Gaussian basis functions, 2 to 100 (the minimum-jerk basis comes on top).
+    #[arg(long, default_value_t = 19, value_parser = crate::values::gaussians)]
     gaussians: usize,
     /// Derivative scheme: central differences with the exact phase, or the golden data's forward
     /// differences with an Euler phase.
@@ -56,17 +56,19 @@ enum SchemeArg {
 struct RolloutArgs {
     /// The DMP file (RON).
     file: PathBuf,
-    /// Lateral amplitude feature φ1ˣ, cm (default: the value the demonstrations were fitted at).
-    #[arg(long, allow_negative_numbers = true)]
+    /// Lateral amplitude feature φ1ˣ, cm, -10 to 10 (default: the value the demonstrations were
+    /// fitted at).
+    #[arg(long, allow_negative_numbers = true, value_parser = crate::values::phi_cm)]
     phi_x: Option<f64>,
-    /// Height displacement feature φ1ᶻ, cm (default: the value the demonstrations were fitted at).
-    #[arg(long, allow_negative_numbers = true)]
+    /// Height displacement feature φ1ᶻ, cm, -10 to 10 (default: the value the demonstrations were
+    /// fitted at).
+    #[arg(long, allow_negative_numbers = true, value_parser = crate::values::phi_cm)]
     phi_z: Option<f64>,
-    /// Integration step, seconds.
-    #[arg(long, default_value_t = 0.001)]
+    /// Integration step, seconds (1e-5 to 0.1).
+    #[arg(long, default_value_t = 0.001, allow_negative_numbers = true, value_parser = crate::values::dt)]
     dt: f64,
-    /// Number of chained strokes.
-    #[arg(long, default_value_t = 1)]
+    /// Number of chained strokes (1 to 1000).
+    #[arg(long, default_value_t = 1, value_parser = crate::values::strokes)]
     strokes: u32,
     /// The trajectory CSV to write.
     #[arg(long)]
@@ -78,13 +80,16 @@ struct DemoArgs {
     /// Folder to write `demo_00.csv`, `demo_01.csv`, … into (created if missing).
     #[arg(long)]
     out_dir: PathBuf,
-    /// Number of demonstrations.
-    #[arg(long, default_value_t = teach::SHIPPED_COUNT)]
+    /// Number of demonstrations (1 to 100).
+    #[arg(long, default_value_t = teach::SHIPPED_COUNT, value_parser = crate::values::demos)]
     count: usize,
     /// Seed of the generator (the shipped demonstrations use the default).
     #[arg(long, default_value_t = teach::SHIPPED_SEED)]
     seed: u64,
 }
+
+/// The most demonstration files `dmp fit` reads.
+const MAX_DEMOS: usize = crate::values::DEMOS.1;
 
 /// Runs the command.
 pub fn run(args: Args) -> CliResult {
@@ -109,10 +114,10 @@ fn output(e: Error) -> CliError {
 }
 
 fn fit(a: FitArgs) -> CliResult {
-    if a.gaussians < 2 || !(a.lambda.is_finite() && a.lambda >= 0.0) {
+    if a.demos.len() > MAX_DEMOS {
         return Err(CliError::BadInput(format!(
-            "--gaussians must be at least 2 and --lambda a non-negative number (got {} and {})",
-            a.gaussians, a.lambda
+            "{} demonstrations; a fit reads at most {MAX_DEMOS}",
+            a.demos.len()
         )));
     }
     let demos = a

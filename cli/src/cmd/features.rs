@@ -12,11 +12,11 @@ pub struct Args {
     /// WAV file at 44.1 kHz: 16-bit integer or 32-bit float (8/24/32-bit integer also read), any
     /// number of channels.
     pub file: PathBuf,
-    /// Window length in seconds (rounded to whole samples).
-    #[arg(long, default_value_t = 0.1)]
+    /// Window length in seconds (rounded to whole samples; two samples to 60 s).
+    #[arg(long, default_value_t = 0.1, allow_negative_numbers = true, value_parser = crate::values::window)]
     pub window: f64,
-    /// Hop between window starts in seconds.
-    #[arg(long, default_value_t = 0.1)]
+    /// Hop between window starts in seconds (one sample to 60 s).
+    #[arg(long, default_value_t = 0.1, allow_negative_numbers = true, value_parser = crate::values::hop)]
     pub hop: f64,
     /// Print JSON: {"sample_rate", "windows": [{"t", "channels": [{"mfcc", "chroma", "mel",
     /// "contrast", "tonnetz"}]}]}, each family the mean over the window's frames.

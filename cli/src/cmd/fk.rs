@@ -13,7 +13,8 @@ pub struct Args {
         long,
         value_delimiter = ',',
         allow_hyphen_values = true,
-        required = true
+        required = true,
+        value_parser = crate::values::joint
     )]
     pub q: Vec<f64>,
     /// The link whose pose is printed; the last link of the URDF when left out.
@@ -39,7 +40,9 @@ pub fn run(args: Args) -> CliResult {
         None => model.chain_to(&link),
     }
     .map_err(bad)?;
-    let pose = chain.fk(&args.q).map_err(bad)?;
+    let pose = chain
+        .fk(&args.q)
+        .map_err(|e| CliError::BadInput(format!("--q: {e}")))?;
     let r = pose.rotation.to_rotation_matrix();
     let p = pose.translation.vector;
     #[derive(serde::Serialize)]

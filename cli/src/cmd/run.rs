@@ -2,11 +2,14 @@
 
 use crate::cmd::common::{TreeArgs, load_and_build};
 use crate::error::{CliError, CliResult};
+use signal_hook::consts::{SIGINT, SIGTERM};
 use sous_framework::engine::TransitionKind;
 use sous_framework::executor::{Executor, Progress, RunOptions, RunStatus};
-use sous_framework::recorder::Recorder;
+use sous_framework::recorder::{Recorder, RecorderOptions};
 use sous_framework::summary::summarize;
 use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 /// Prints a line of progress. A closed stdout (the output piped into `head`) must not stop a run
@@ -26,11 +29,15 @@ pub struct Args {
     /// Record the run (observations, commands, tree status, blackboard, events) to an MCAP file.
     #[arg(long, value_name = "FILE.mcap")]
     record: Option<PathBuf>,
+    /// Rotate the recording: when a file would pass this many megabytes (10⁶ bytes), it is finished and
+    /// the recording goes on in `FILE-001.mcap`, `FILE-002.mcap`, … Every file is complete on its own.
+    #[arg(long, value_name = "MB", requires = "record", value_parser = crate::values::record_max_mb)]
+    record_max_mb: Option<u64>,
     /// Write the run summary as JSON.
     #[arg(long, value_name = "FILE.json")]
     summary: Option<PathBuf>,
-    /// Stop the run after this many seconds of robot time.
-    #[arg(long, default_value_t = 300.0)]
+    /// Stop the run after this many seconds of robot time (above 0, at most a day).
+    #[arg(long, default_value_t = 300.0, value_parser = crate::values::max_time)]
     max_time: f64,
     /// Print only the summary.
     #[arg(long, short)]
@@ -44,15 +51,25 @@ pub fn run(args: Args) -> CliResult {
     let tree_name = loaded.tree.file.display().to_string();
     let info = loaded.description.info.clone();
     let paths: Vec<String> = loaded.tree.leaves.iter().map(|l| l.path.clone()).collect();
-    let options = RunOptions {
-        max_time: args.max_time,
-        safety: loaded.description.safety.clone(),
-    };
+    // SIGINT and SIGTERM halt the tree and hold every arm; a second one ends sous at once.
+    let interrupt = Arc::new(AtomicBool::new(false));
+    for signal in [SIGINT, SIGTERM] {
+        signal_hook::flag::register_conditional_shutdown(signal, 1, Arc::clone(&interrupt))
+            .and_then(|_| signal_hook::flag::register(signal, Arc::clone(&interrupt)))
+            .map_err(|e| CliError::Failed(format!("cannot handle signals: {e}")))?;
+    }
+    let mut options = RunOptions::new(args.max_time, loaded.description.safety.clone());
+    options.interrupt = Some(interrupt);
     let food_key = loaded.built.blackboard.key("food");
     let mut executor =
         Executor::new(backend, loaded.built, paths.clone(), options).map_err(CliError::BadInput)?;
     if let Some(path) = &args.record {
-        let rec = Recorder::create(path, paths).map_err(|e| CliError::BadInput(e.to_string()))?;
+        let options = RecorderOptions {
+            max_bytes: args.record_max_mb.map(|mb| mb * 1_000_000),
+            ..Default::default()
+        };
+        let rec = Recorder::create_with(path, paths, options)
+            .map_err(|e| CliError::BadInput(e.to_string()))?;
         executor = executor.with_recorder(rec);
     }
     let quiet = args.quiet;
@@ -101,12 +118,18 @@ pub fn run(args: Args) -> CliResult {
             "the run reached its time limit of {} s",
             args.max_time
         ))),
+        RunStatus::Interrupted => Err(CliError::Failed(failure_reason(&summary, "interrupted"))),
     }
 }
 
 fn failure_reason(s: &sous_framework::summary::RunSummary, default: &str) -> String {
     if let Some(stop) = s.safety_stops.first() {
-        return format!("safety stop at {:.3} s: {}", stop.t, stop.reason);
+        let kind = if s.status == RunStatus::Interrupted {
+            "interrupted"
+        } else {
+            "safety stop"
+        };
+        return format!("{kind} at {:.3} s: {}", stop.t, stop.reason);
     }
     match s.errors.last() {
         Some((path, err)) => format!("{default}; last error in {path}: {err}"),
@@ -183,6 +206,10 @@ fn print_table(s: &sous_framework::summary::RunSummary) {
     }
     say!("{:<22} {}", "events", s.events.len());
     say!("{:<22} {}", "halts", s.halts);
+    let reshaped = envelope_counts(&s.envelope);
+    if !reshaped.is_empty() {
+        say!("{:<22} {reshaped}", "envelope reshaped");
+    }
     if let Some(f) = &s.food_true {
         say!("{:<22} {f}", "food");
     }
@@ -205,9 +232,36 @@ fn print_table(s: &sous_framework::summary::RunSummary) {
             );
         }
     }
+    let kind = if s.status == RunStatus::Interrupted {
+        "interrupted"
+    } else {
+        "safety stop"
+    };
     for stop in &s.safety_stops {
-        say!("{:<22} at {:.3} s: {}", "safety stop", stop.t, stop.reason);
+        say!("{:<22} at {:.3} s: {}", kind, stop.t, stop.reason);
     }
+}
+
+/// The envelope's non-zero adjustment counts, `name count` pairs: what it had to change.
+fn envelope_counts(a: &sous_framework::safety::Adjustments) -> String {
+    let counts = [
+        ("workspace", a.workspace),
+        ("motion", a.motion),
+        ("cone", a.cone),
+        ("separation", a.separation),
+        ("tracking", a.tracking),
+        ("effort", a.effort),
+        ("breakthrough", a.breakthrough),
+        ("force", a.force),
+        ("joints", a.joints),
+        ("torque rate", a.torque_rate),
+    ];
+    counts
+        .iter()
+        .filter(|(_, n)| *n > 0)
+        .map(|(name, n)| format!("{name} {n}"))
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 #[cfg(test)]

@@ -7,7 +7,7 @@
 use crate::motion::{ArmCommand, Wrench};
 use crate::safety::SafetyLimits;
 use crate::sensor::{StreamBlock, StreamId};
-use nalgebra::{Isometry3, Vector6};
+use nalgebra::{Isometry3, SMatrix, Vector6};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -32,6 +32,23 @@ pub struct ArmInfo {
     pub base: Isometry3<f64>,
     /// The tool mounted on the arm (`knife`, `tongs`), informational.
     pub tool: String,
+    /// The arm's joints, base to flange, with the limits its URDF states; empty for a backend that
+    /// does not report joints (the envelope then checks no joint limits).
+    #[serde(default)]
+    pub joints: Vec<JointInfo>,
+}
+
+/// One joint of an arm and its limits, from the robot's URDF.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct JointInfo {
+    /// Lowest position (rad).
+    pub lower: f64,
+    /// Highest position (rad).
+    pub upper: f64,
+    /// Largest speed (rad/s).
+    pub velocity: f64,
+    /// Largest torque (Nm).
+    pub effort: f64,
 }
 
 /// One microphone channel as its backend describes it.
@@ -97,7 +114,13 @@ pub struct ArmState {
     pub contact: [bool; 6],
     /// Gripper or tong opening (m).
     pub gripper_width: f64,
+    /// The tool's Jacobian in the world frame (linear rows, then angular) at `q`, when the backend
+    /// reports joints: the envelope maps a command's wrench to joint torques with it.
+    pub jacobian: Option<Jacobian>,
 }
+
+/// A tool Jacobian: 6 rows (linear, angular; world frame) by one column per joint.
+pub type Jacobian = SMatrix<f64, 6, ARM_JOINTS>;
 
 impl Default for ArmState {
     fn default() -> Self {
@@ -110,6 +133,7 @@ impl Default for ArmState {
             wrench_t: f64::NEG_INFINITY,
             contact: [false; 6],
             gripper_width: 0.0,
+            jacobian: None,
         }
     }
 }

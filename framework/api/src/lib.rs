@@ -20,6 +20,7 @@
 
 pub mod backend;
 pub mod blackboard;
+pub mod input;
 pub mod motion;
 pub mod node;
 pub mod safety;
@@ -28,8 +29,8 @@ pub mod sensor;
 
 pub use backend::{
     ARM_JOINTS, ArmInfo, ArmState, AudioBlock, Backend, BackendDescription, BackendError,
-    BackendInfo, BackendKind, Capabilities, ClockKind, ContactState, GroundTruth, MicInfo,
-    Observation, OpenOptions, SetupError,
+    BackendInfo, BackendKind, Capabilities, ClockKind, ContactState, GroundTruth, Jacobian,
+    JointInfo, MicInfo, Observation, OpenOptions, SetupError,
 };
 pub use blackboard::{
     Blackboard, BlackboardError, ClassProbabilities, Event, EventKind, KeyId, Value, ValueType,
@@ -40,7 +41,7 @@ pub use node::{
     ArmCommands, ArmWrite, BuildContext, BuildError, Condition, KeyAccess, KeyUse, Monitor,
     MonitorContext, NodeError, Skill, Status, TickContext,
 };
-pub use safety::SafetyLimits;
+pub use safety::{SafetyLimits, ToolCone};
 pub use schema::{
     ConditionFactory, Factory, Literal, MonitorFactory, NodeKind, NodeParams, NodeSpec, Package,
     ParamSpec, ParamType, RegisterError, Registrar, SensorFactory, SkillFactory, format_float,

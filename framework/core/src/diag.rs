@@ -38,10 +38,16 @@ impl fmt::Display for Diagnostic {
     }
 }
 
+/// The most problems recorded one by one; later ones are only counted, so that a hostile file of a
+/// million faults costs neither quadratic time nor memory.
+pub const MAX_DIAGNOSTICS: usize = 200;
+
 /// Every problem found so far.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Diagnostics {
     items: Vec<Diagnostic>,
+    /// Problems found after [`MAX_DIAGNOSTICS`] were recorded.
+    dropped: usize,
 }
 
 impl Diagnostics {
@@ -88,19 +94,27 @@ impl Diagnostics {
 
     /// Records a problem.
     pub fn push(&mut self, d: Diagnostic) {
-        if !self.items.contains(&d) {
+        if self.items.len() >= MAX_DIAGNOSTICS {
+            self.dropped = self.dropped.saturating_add(1);
+        } else if !self.items.contains(&d) {
             self.items.push(d);
         }
     }
 
-    /// Whether nothing is wrong.
-    pub fn is_empty(&self) -> bool {
-        self.items.is_empty()
+    /// Whether [`MAX_DIAGNOSTICS`] problems are recorded, so that later ones are only counted: a
+    /// caller can then skip working out a hint.
+    pub fn is_full(&self) -> bool {
+        self.items.len() >= MAX_DIAGNOSTICS
     }
 
-    /// Number of problems.
+    /// Whether nothing is wrong.
+    pub fn is_empty(&self) -> bool {
+        self.items.is_empty() && self.dropped == 0
+    }
+
+    /// Number of problems (those past [`MAX_DIAGNOSTICS`] counted, not kept).
     pub fn len(&self) -> usize {
-        self.items.len()
+        self.items.len() + self.dropped
     }
 
     /// The problems, in the order of the files and positions they are at.
@@ -126,6 +140,7 @@ impl Diagnostics {
         for d in other.items {
             self.push(d);
         }
+        self.dropped = self.dropped.saturating_add(other.dropped);
     }
 }
 
@@ -133,6 +148,13 @@ impl fmt::Display for Diagnostics {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         for d in self.sorted() {
             writeln!(f, "{d}")?;
+        }
+        if self.dropped > 0 {
+            writeln!(
+                f,
+                "… and {} more problems (the first {MAX_DIAGNOSTICS} are shown)",
+                self.dropped
+            )?;
         }
         Ok(())
     }

@@ -560,22 +560,24 @@ impl Engine {
         let mut ctx = c.context(scope);
         let result: Result<Status, NodeError> = match &mut slot.node {
             LeafNode::Skill(skill) => {
-                let started = if first {
+                if first {
                     self.transitions.push(Transition {
                         leaf,
                         kind: TransitionKind::Started,
                         t,
                     });
-                    skill.start(&mut ctx)
-                } else {
-                    Ok(())
-                };
-                started.and_then(|()| skill.tick(&mut ctx))
+                }
+                // A panicking skill fails like one that returned an error: its arms hold and the
+                // tree goes on (or stops) as it would on that error.
+                contained(|| {
+                    let started = if first { skill.start(&mut ctx) } else { Ok(()) };
+                    started.and_then(|()| skill.tick(&mut ctx))
+                })
             }
-            LeafNode::Condition(cond) => {
+            LeafNode::Condition(cond) => contained(|| {
                 let started = if first { cond.start(&mut ctx) } else { Ok(()) };
                 started.and_then(|()| cond.check(&mut ctx)).map(status_of)
-            }
+            }),
             LeafNode::Compare { key, op, value } => {
                 Ok(status_of(compare(ctx.blackboard.get(*key), *op, value)))
             }
@@ -633,7 +635,13 @@ impl Engine {
             let slot = &mut self.leaves[leaf as usize];
             if let LeafNode::Skill(skill) = &mut slot.node {
                 c.commands.begin_writes(leaf, c.cycle);
-                skill.halt(&mut c.context(c.t));
+                // A skill that panics while halting is held all the same.
+                if let Err(e) = contained(|| {
+                    skill.halt(&mut c.context(c.t));
+                    Ok(())
+                }) {
+                    slot.error = Some(e.message);
+                }
                 hold_leaf_arms(leaf, skill.arms(), c);
                 self.halts += 1;
                 self.transitions.push(Transition {
@@ -648,6 +656,12 @@ impl Engine {
             self.halt(self.child(id, k), c);
         }
     }
+}
+
+/// Runs a node's code, turning a panic into the node's error.
+fn contained<T>(f: impl FnOnce() -> Result<T, NodeError>) -> Result<T, NodeError> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f))
+        .unwrap_or_else(|panic| Err(NodeError::new(crate::executor::panic_message(&*panic))))
 }
 
 /// Holds the arms a leaf moves: those it declares and those it wrote last, except an arm that another

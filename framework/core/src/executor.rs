@@ -23,6 +23,9 @@ use serde::Serialize;
 use sous_api::{
     ArmCommand, ArmCommands, Backend, Blackboard, GroundTruth, MonitorContext, Observation, Status,
 };
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// How a run ended.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -36,6 +39,8 @@ pub enum RunStatus {
     SafetyStop,
     /// The run reached its time limit with the tree still Running.
     TimeLimit,
+    /// A signal (SIGINT, SIGTERM) halted the run.
+    Interrupted,
 }
 
 /// Something worth telling the person watching a run.
@@ -68,18 +73,42 @@ pub enum Progress<'a> {
 pub struct RunOptions {
     /// Longest run (s, backend clock) before it stops with [`RunStatus::TimeLimit`].
     pub max_time: f64,
-    /// The safety limits.
+    /// The safety limits, from the robot's setup file.
     pub safety: SafetyLimits,
+    /// Set from elsewhere (a signal handler) to halt the run: the tree is halted, every arm holds,
+    /// and the run ends with [`RunStatus::Interrupted`].
+    pub interrupt: Option<Arc<AtomicBool>>,
 }
 
-impl Default for RunOptions {
-    fn default() -> Self {
+impl RunOptions {
+    /// A run of at most `max_time` seconds within `safety`.
+    pub fn new(max_time: f64, safety: SafetyLimits) -> Self {
         RunOptions {
-            max_time: 600.0,
-            safety: SafetyLimits::default(),
+            max_time,
+            safety,
+            interrupt: None,
         }
     }
+
+    /// Checks the options: a time limit that is a positive, finite number of seconds (at most a day),
+    /// and valid safety limits.
+    pub fn validate(&self) -> Result<(), String> {
+        if !(self.max_time.is_finite() && self.max_time > 0.0 && self.max_time <= MAX_RUN_TIME) {
+            return Err(format!(
+                "the time limit must be a number of seconds above 0 and at most {MAX_RUN_TIME}, found {}",
+                self.max_time
+            ));
+        }
+        self.safety.validate()
+    }
 }
+
+/// The longest time limit a run may have (s): a day.
+pub const MAX_RUN_TIME: f64 = 86_400.0;
+
+/// Longest time (s, backend clock) the executor keeps commanding the final holds after a run ends,
+/// while the envelope ramps the arms' effort down within its rate limits.
+const SETTLE_TIME: f64 = 1.0;
 
 /// A detected event, for the summary.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -115,6 +144,8 @@ pub struct RunReport {
     pub recording_error: Option<String>,
     /// Slices cut off, from the backend's ground truth.
     pub slices: Vec<SliceRecord>,
+    /// How many commands the safety envelope reshaped, per kind of limit.
+    pub envelope: crate::safety::Adjustments,
     /// The simulator's ground truth at the end, when the backend has one.
     pub ground_truth: Option<GroundTruth>,
 }
@@ -131,6 +162,10 @@ pub struct Executor<'o, B: Backend> {
     options: RunOptions,
     obs: Observation,
     commands: ArmCommands,
+    /// The commands the tree asked for in the latest cycle, before the envelope.
+    asked: Vec<ArmCommand>,
+    /// Whether the envelope changed any of them.
+    last_reshaped: bool,
     next_update: Vec<f64>,
     /// When each sensor's next frame is due, and how many it has published.
     next_sample: Vec<(f64, u64)>,
@@ -159,18 +194,26 @@ impl<'o, B: Backend> Executor<'o, B> {
         leaf_paths: Vec<String>,
         options: RunOptions,
     ) -> Result<Self, String> {
-        options.safety.validate()?;
+        options.validate()?;
         let mut obs = Observation::default();
         backend
             .observe(&mut obs)
             .map_err(|e| format!("cannot read the robot before starting: {e}"))?;
         let holds: Vec<ArmCommand> = obs.arms.iter().map(|a| ArmCommand::hold(a.pose)).collect();
         let info = backend.info().clone();
+        let mut envelope = Envelope::new(options.safety.clone(), &info)?;
+        // The envelope starts from these holds, so the tree's first target is profiled from where
+        // each arm is.
+        envelope.apply(
+            &mut ArmCommands::new(holds.clone()),
+            &obs,
+            info.control_period,
+        )?;
         let t_start = backend.now();
         let next_update = tree.monitors.iter().map(|_| t_start).collect();
         let next_sample = tree.sensors.iter().map(|_| (t_start, 0)).collect();
         Ok(Executor {
-            envelope: Envelope::new(options.safety.clone(), &info),
+            envelope,
             report: RunReport {
                 status: RunStatus::TimeLimit,
                 t_end: t_start,
@@ -182,6 +225,7 @@ impl<'o, B: Backend> Executor<'o, B> {
                 errors: Vec::new(),
                 recording_error: None,
                 slices: Vec::new(),
+                envelope: Default::default(),
                 ground_truth: None,
             },
             backend,
@@ -190,6 +234,8 @@ impl<'o, B: Backend> Executor<'o, B> {
             options,
             obs,
             commands: ArmCommands::new(holds),
+            asked: Vec::new(),
+            last_reshaped: false,
             next_update,
             next_sample,
             events_seen: 0,
@@ -246,6 +292,11 @@ impl<'o, B: Backend> Executor<'o, B> {
         self.tree.engine.transitions()
     }
 
+    /// How many commands the safety envelope adjusted so far, per kind of limit.
+    pub fn adjustments(&self) -> crate::safety::Adjustments {
+        self.envelope.adjusted
+    }
+
     /// Runs one cycle; returns the run's end status once it has ended.
     pub fn step(&mut self) -> Option<RunStatus> {
         if let Some(s) = &self.finished {
@@ -254,6 +305,15 @@ impl<'o, B: Backend> Executor<'o, B> {
         self.tree.engine.clear_transitions();
         let t = self.backend.now();
         let dt = self.backend.info().control_period;
+        if self
+            .options
+            .interrupt
+            .as_ref()
+            .is_some_and(|flag| flag.load(Ordering::Relaxed))
+        {
+            let reason = "a signal (SIGINT or SIGTERM) halted the tree; every arm holds".into();
+            return Some(self.stop_as(t, reason, true, RunStatus::Interrupted));
+        }
         if let Err(e) = self.backend.observe(&mut self.obs) {
             return Some(self.stop(t, format!("robot or sensor failure: {e}"), false));
         }
@@ -265,12 +325,7 @@ impl<'o, B: Backend> Executor<'o, B> {
             );
             return Some(self.stop(t, reason, false));
         }
-        for (peak, arm) in self.report.peak_force.iter_mut().zip(self.obs.arms.iter()) {
-            let f = arm.wrench.force.norm();
-            if f.is_finite() && f > *peak {
-                *peak = f;
-            }
-        }
+        self.note_peak_forces();
         if let Err(reason) = self.envelope.check_observation(&self.obs, t) {
             return Some(self.stop(t, reason, true));
         }
@@ -293,9 +348,12 @@ impl<'o, B: Backend> Executor<'o, B> {
             self.tree.engine.tick_from(&mut cycle, self.t_start)
         };
         self.report_transitions();
+        self.asked.clear();
+        self.asked.extend_from_slice(self.commands.as_slice());
         if let Err(reason) = self.envelope.apply(&mut self.commands, &self.obs, dt) {
             return Some(self.stop(t, reason, true));
         }
+        self.last_reshaped = self.commands.as_slice() != self.asked.as_slice();
         if let Err(e) = self.backend.step(self.commands.as_slice()) {
             return Some(self.stop(t, format!("the robot refused a command: {e}"), false));
         }
@@ -348,6 +406,15 @@ impl<'o, B: Backend> Executor<'o, B> {
         (self.report, self.backend)
     }
 
+    fn note_peak_forces(&mut self) {
+        for (peak, arm) in self.report.peak_force.iter_mut().zip(self.obs.arms.iter()) {
+            let f = arm.wrench.force.norm();
+            if f.is_finite() && f > *peak {
+                *peak = f;
+            }
+        }
+    }
+
     /// Publishes a frame of every sensor whose period has elapsed into this cycle's observation.
     fn sample_sensors(&mut self, t: f64) -> Result<(), String> {
         let n = self.tree.sensors.len();
@@ -370,7 +437,10 @@ impl<'o, B: Backend> Executor<'o, B> {
             block.first_frame = *count;
             if t + 1e-9 >= *next {
                 block.samples.resize(channels, 0.0);
-                let sampled = slot.sensor.sample(&self.obs, &mut block.samples);
+                let sampled = catch_unwind(AssertUnwindSafe(|| {
+                    slot.sensor.sample(&self.obs, &mut block.samples)
+                }))
+                .unwrap_or_else(|panic| Err(sous_api::NodeError::new(panic_message(&*panic))));
                 if let Err(e) = sampled {
                     self.obs.streams[i] = block;
                     return Err(format!("sensor `{}` failed: {e}", slot.name));
@@ -400,8 +470,8 @@ impl<'o, B: Backend> Executor<'o, B> {
             .iter_mut()
             .zip(self.next_update.iter_mut())
         {
-            slot.monitor
-                .observe(obs)
+            catch_unwind(AssertUnwindSafe(|| slot.monitor.observe(obs)))
+                .unwrap_or_else(|panic| Err(sous_api::NodeError::new(panic_message(&*panic))))
                 .map_err(|e| format!("monitor `{}` failed: {e}", slot.name))?;
             if t + 1e-9 >= *next {
                 let mut ctx = MonitorContext {
@@ -485,9 +555,19 @@ impl<'o, B: Backend> Executor<'o, B> {
     /// A safety stop: the tree is halted and the run ends. `backend_ok` is false when the backend
     /// itself failed: it is then not commanded again, and the robot's own stop stays in force.
     fn stop(&mut self, t: f64, reason: String, backend_ok: bool) -> RunStatus {
+        self.stop_as(t, reason, backend_ok, RunStatus::SafetyStop)
+    }
+
+    fn stop_as(
+        &mut self,
+        t: f64,
+        reason: String,
+        backend_ok: bool,
+        status: RunStatus,
+    ) -> RunStatus {
         self.tree.engine.clear_transitions();
         self.halt_everything(t);
-        tracing::warn!(t, %reason, "safety stop");
+        tracing::warn!(t, %reason, status = ?status, "run stopped");
         let stop = SafetyStop { t, reason };
         if let Some(obs) = &mut self.observer {
             obs(&Progress::Safety(&stop));
@@ -496,8 +576,8 @@ impl<'o, B: Backend> Executor<'o, B> {
             r.safety(&stop);
         }
         self.report.safety_stops.push(stop);
-        self.finish(RunStatus::SafetyStop, backend_ok);
-        RunStatus::SafetyStop
+        self.finish(status.clone(), backend_ok);
+        status
     }
 
     fn poll_slices(&mut self, t: f64) {
@@ -512,32 +592,80 @@ impl<'o, B: Backend> Executor<'o, B> {
     }
 
     /// Ends the run. A run that ends on its own (Success, Failure) has already sent its last commands,
-    /// holds included. A run cut short sends one more: after a time limit, the holds of the skills it
-    /// halted; after a safety stop, a hold of every arm where it is. A backend that has failed is not
-    /// commanded again.
+    /// holds included. A run cut short has one more: after a time limit, the holds of the skills it
+    /// halted; after a stop, a hold of every arm where it is. Then, as long as the envelope still
+    /// reshapes the last commands (a push ramping down at its rate limit), they are sent again, so that
+    /// the robot is left holding exactly what was asked, within [`SETTLE_TIME`]. A backend that has
+    /// failed is not commanded again.
     fn finish(&mut self, status: RunStatus, backend_ok: bool) {
         let t = self.backend.now();
         self.poll_slices(t);
         self.report.status = status.clone();
         self.report.t_end = t;
         self.report.halts = self.tree.engine.halt_count();
-        self.report.ground_truth = self.backend.ground_truth();
-        let cut_short = matches!(status, RunStatus::SafetyStop | RunStatus::TimeLimit);
-        if status == RunStatus::SafetyStop {
+        let cut_short = !matches!(status, RunStatus::Success | RunStatus::Failure);
+        if matches!(status, RunStatus::SafetyStop | RunStatus::Interrupted) {
             let every_arm: Vec<usize> = (0..self.obs.arms.len()).collect();
             self.commands.begin_writes(u32::MAX, self.report.cycles);
             crate::engine::hold_arms(&every_arm, &self.obs, &mut self.commands);
         }
         self.finished = Some(status);
-        if backend_ok && cut_short && self.commands.as_slice().iter().all(ArmCommand::is_valid) {
+        if backend_ok {
+            self.settle(cut_short);
+        }
+        self.report.envelope = self.envelope.adjusted;
+        self.report.ground_truth = self.backend.ground_truth();
+    }
+
+    /// Sends the final commands through the envelope until it passes them unchanged. `cut_short`: the
+    /// holds in `commands` have not been sent yet; otherwise the tree's last commands have, and are
+    /// sent again only if the envelope reshaped them.
+    fn settle(&mut self, cut_short: bool) {
+        if !cut_short && !self.last_reshaped {
+            return;
+        }
+        let asked: Vec<ArmCommand> = if cut_short {
+            self.commands.as_slice().to_vec()
+        } else {
+            self.asked.clone()
+        };
+        if !asked.iter().all(ArmCommand::is_valid) {
+            return;
+        }
+        let dt = self.backend.info().control_period;
+        let cycles = (SETTLE_TIME / dt).ceil() as u64;
+        for _ in 0..cycles {
+            if self.backend.observe(&mut self.obs).is_err() {
+                return;
+            }
+            self.note_peak_forces();
+            let mut cmds = ArmCommands::new(asked.clone());
+            let reshaped = self.envelope.apply(&mut cmds, &self.obs, dt).is_err()
+                || cmds.as_slice() != asked.as_slice();
             // A hold the backend refuses leaves its own stop in force; the run has ended anyway.
-            let _ = self.backend.step(self.commands.as_slice());
+            if self.backend.step(cmds.as_slice()).is_err() {
+                return;
+            }
+            self.commands = cmds;
+            if !reshaped {
+                return;
+            }
         }
     }
 }
 
 fn run_monitor(slot: &mut MonitorSlot, ctx: &mut MonitorContext<'_>) -> Result<(), String> {
-    slot.monitor
-        .update(ctx)
+    catch_unwind(AssertUnwindSafe(|| slot.monitor.update(ctx)))
+        .unwrap_or_else(|panic| Err(sous_api::NodeError::new(panic_message(&*panic))))
         .map_err(|e| format!("monitor `{}` failed: {e}", slot.name))
+}
+
+/// What a caught panic said, for the error that replaces it.
+pub fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
+    let text = payload
+        .downcast_ref::<&str>()
+        .map(|s| (*s).to_string())
+        .or_else(|| payload.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "no message".into());
+    format!("panicked: {text}")
 }

@@ -126,6 +126,7 @@ pub fn parse(text: &str) -> Result<Node, SyntaxError> {
         i: 0,
         line: 1,
         col: 1,
+        values: 0,
     };
     p.skip_ws()?;
     let node = p.value(0)?;
@@ -139,11 +140,16 @@ pub fn parse(text: &str) -> Result<Node, SyntaxError> {
 /// Deepest nesting accepted: deeper input is refused rather than overflowing the stack.
 const MAX_DEPTH: usize = 256;
 
+/// Most values one file may hold (numbers, strings, names, lists, structs, each counted once): a
+/// tree or setup file holds a few hundred; a file of millions is refused before it is decoded.
+pub const MAX_VALUES: usize = 500_000;
+
 struct Parser {
     chars: Vec<char>,
     i: usize,
     line: u32,
     col: u32,
+    values: usize,
 }
 
 impl Parser {
@@ -249,6 +255,10 @@ impl Parser {
     fn value(&mut self, depth: usize) -> Result<Node, SyntaxError> {
         if depth > MAX_DEPTH {
             return Err(self.err(format!("nesting deeper than {MAX_DEPTH} levels")));
+        }
+        self.values += 1;
+        if self.values > MAX_VALUES {
+            return Err(self.err(format!("the file holds more than {MAX_VALUES} values")));
         }
         self.skip_ws()?;
         let start = self.pos();

@@ -1,15 +1,37 @@
 //! The safety envelope: every command passes through it before it reaches the robot, and every
 //! observation is checked for sensor failure.
 //!
-//! Limits come from the robot's setup file (`safety: (…)`), never from constants in code. The envelope
-//! clamps what can be clamped without surprise (a target outside the workspace, a target that moves
-//! faster than the speed limit, an excessive stiffness or push) and stops the run for what cannot:
-//! a measured force above the limit, a non-finite command, a stalled or invalid sensor stream.
+//! Limits come from the robot's setup file (`safety: (…)`) and its URDF (the joints), never from
+//! constants in code. The envelope reshapes what can be reshaped without surprise and stops the run
+//! for what cannot. Per arm and cycle, in this order:
+//!
+//! 1. **Effort bounds**: stiffness and damping ratio into their ranges; a stiffness may rise only at
+//!    its rate limit; the feed-forward force and torque are capped and may change only at their rate
+//!    limits, except toward zero (less push is always allowed).
+//! 2. **The target** (unless it is a hold where the tool is, which is always allowed): into the
+//!    workspace box; then along a profile whose speed, acceleration and jerk stay within their limits
+//!    (translation and rotation), braking so that it reaches a standing target without overshoot;
+//!    the tool's z axis into its cone; away from the other arms' tools; and no farther ahead of the
+//!    measured pose than the tracking limit.
+//! 3. **Breakthrough**: a tool that moves toward its target much faster than the target moves (the
+//!    knife through the food, onto the board) has its target brought back to where it is and its push
+//!    dropped, so that the stored spring force does not slam it into what is below.
+//! 4. **Force guard**: the force the command asks of the arm (`K (x_d − x) + f_ff`) is capped at the
+//!    force limit, and the cap falls linearly to zero as the measured force rises from
+//!    `force_guard × max_force` to `max_force`: a stiff object stalls the tool below the limit.
+//! 5. **Joints**, where the backend reports them: the command's joint torques (`Jᵀ w`) within the
+//!    URDF's effort limits; no push toward a joint limit once a joint is within the margin of it; the
+//!    commanded torque changes no faster than the torque-rate limit (the command is blended from the
+//!    previous one).
+//!
+//! A run stops (safety stop) on a measured force above the limit, a joint beyond its position or
+//! velocity limit, a non-finite command (that arm is held, the others still pass the envelope), and a
+//! stalled or invalid sensor stream.
 
 use serde::Serialize;
 pub use sous_api::SafetyLimits;
-use sous_api::nalgebra::{Isometry3, Vector3};
-use sous_api::{ArmCommand, ArmCommands, BackendInfo, Observation};
+use sous_api::nalgebra::{Isometry3, UnitQuaternion, Vector3, Vector6};
+use sous_api::{ArmCommand, ArmCommands, ArmState, BackendInfo, JointInfo, Observation};
 
 /// Why a run was stopped for safety.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -20,36 +42,99 @@ pub struct SafetyStop {
     pub reason: String,
 }
 
-/// What the envelope adjusted in one cycle.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+/// How many commands the envelope adjusted, per kind of limit, since the run began.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
 pub struct Adjustments {
     /// Targets pulled back into the workspace.
     pub workspace: u32,
-    /// Targets slowed to the speed limit.
-    pub speed: u32,
-    /// Stiffness or push reduced.
+    /// Targets slowed to the speed, acceleration or jerk limits.
+    pub motion: u32,
+    /// Tool orientations turned back into their cone.
+    pub cone: u32,
+    /// Targets pushed away from another arm's tool.
+    pub separation: u32,
+    /// Targets pulled back to the tracking limit.
+    pub tracking: u32,
+    /// Stiffness, damping or push brought within bounds or rate limits.
     pub effort: u32,
+    /// Breakthroughs: targets brought back to a tool that ran toward them.
+    pub breakthrough: u32,
+    /// Commanded forces reduced by the force guard.
+    pub force: u32,
+    /// Commands reduced for a joint's torque or position limit.
+    pub joints: u32,
+    /// Commands blended for the joint torque-rate limit.
+    pub torque_rate: u32,
 }
 
-/// The envelope's state: the previous targets (for the speed limit) and the sensor watchdogs.
+/// The setpoint profile of one arm and the last command sent to it.
+#[derive(Debug, Clone, Default)]
+struct Track {
+    sent: Option<ArmCommand>,
+    requested: Option<Isometry3<f64>>,
+    velocity: Vector3<f64>,
+    acceleration: Vector3<f64>,
+    angular_velocity: Vector3<f64>,
+    angular_acceleration: Vector3<f64>,
+}
+
+impl Track {
+    /// The setpoint stands: the next one starts from rest.
+    fn rest(&mut self) {
+        self.velocity = Vector3::zeros();
+        self.acceleration = Vector3::zeros();
+        self.angular_velocity = Vector3::zeros();
+        self.angular_acceleration = Vector3::zeros();
+    }
+}
+
+/// Speed, acceleration and jerk limits of one profile (translation or rotation).
+#[derive(Debug, Clone, Copy)]
+struct Rates {
+    speed: f64,
+    acceleration: f64,
+    jerk: f64,
+}
+
+/// The envelope's state: the setpoint profiles and the sensor watchdogs.
 #[derive(Debug, Clone)]
 pub struct Envelope {
     limits: SafetyLimits,
-    previous: Vec<Option<Isometry3<f64>>>,
+    arm_names: Vec<String>,
+    joints: Vec<Vec<JointInfo>>,
+    /// Per arm, the cone's largest tilt, if its tool has one.
+    cones: Vec<Option<f64>>,
+    tracks: Vec<Track>,
     last_sound: Vec<Option<f64>>,
     /// Adjustments made so far.
     pub adjusted: Adjustments,
 }
 
 impl Envelope {
-    /// An envelope for a backend.
-    pub fn new(limits: SafetyLimits, info: &BackendInfo) -> Self {
-        Envelope {
-            limits,
-            previous: vec![None; info.arms.len()],
+    /// An envelope for a backend; fails when the limits do not make sense for it.
+    pub fn new(limits: SafetyLimits, info: &BackendInfo) -> Result<Self, String> {
+        limits.validate_for(info)?;
+        let cones = info
+            .arms
+            .iter()
+            .map(|a| {
+                limits
+                    .tool_cones
+                    .iter()
+                    .filter(|c| c.arm == a.name)
+                    .map(|c| c.max_tilt)
+                    .reduce(f64::min)
+            })
+            .collect();
+        Ok(Envelope {
+            arm_names: info.arms.iter().map(|a| a.name.clone()).collect(),
+            joints: info.arms.iter().map(|a| a.joints.clone()).collect(),
+            cones,
+            tracks: vec![Track::default(); info.arms.len()],
             last_sound: vec![None; info.mics.len()],
             adjusted: Adjustments::default(),
-        }
+            limits,
+        })
     }
 
     /// The limits in force.
@@ -57,7 +142,14 @@ impl Envelope {
         &self.limits
     }
 
-    /// Checks an observation, taken at executor time `t`, for sensor failure and excessive force.
+    fn arm_name(&self, i: usize) -> String {
+        self.arm_names
+            .get(i)
+            .map_or_else(|| format!("arm {i}"), |n| format!("arm `{n}`"))
+    }
+
+    /// Checks an observation, taken at executor time `t`, for sensor failure, excessive force and
+    /// joints beyond their limits.
     pub fn check_observation(&mut self, obs: &Observation, t: f64) -> Result<(), String> {
         for (i, arm) in obs.arms.iter().enumerate() {
             let finite = arm.q.iter().chain(arm.dq.iter()).all(|v| v.is_finite())
@@ -66,25 +158,62 @@ impl Envelope {
                 && arm.wrench.is_finite();
             if !finite {
                 return Err(format!(
-                    "arm {i} reports a non-finite state or wrench: sensor failure"
+                    "{} reports a non-finite state or wrench: sensor failure",
+                    self.arm_name(i)
                 ));
             }
             // Written so that a NaN or future sample time fails too.
             let age = t - arm.wrench_t;
             if !(age <= self.limits.max_wrench_age && age >= -self.limits.max_wrench_age) {
                 return Err(format!(
-                    "arm {i}'s wrench stream has not updated for {:.0} ms: sensor failure",
+                    "{}'s wrench stream has not updated for {:.0} ms: sensor failure",
+                    self.arm_name(i),
                     age * 1e3
                 ));
             }
             let f = arm.wrench.force.norm();
             if f > self.limits.max_force {
                 return Err(format!(
-                    "arm {i} measures {f:.1} N, above the {:.1} N safety limit",
+                    "{} measures {f:.1} N, above the {:.1} N safety limit",
+                    self.arm_name(i),
                     self.limits.max_force
                 ));
             }
+            self.check_joints(i, arm)?;
         }
+        self.check_microphones(obs, t)
+    }
+
+    fn check_joints(&self, i: usize, arm: &ArmState) -> Result<(), String> {
+        let Some(joints) = self.joints.get(i) else {
+            return Ok(());
+        };
+        for (j, ((limit, q), dq)) in joints.iter().zip(&arm.q).zip(&arm.dq).enumerate() {
+            // A hair of tolerance: a backend that clamps a joint at its limit reports it there.
+            let tol = 1e-6;
+            if *q < limit.lower - tol || *q > limit.upper + tol {
+                return Err(format!(
+                    "{} joint {} is at {q:.4} rad, beyond its limits [{:.4}, {:.4}]",
+                    self.arm_name(i),
+                    j + 1,
+                    limit.lower,
+                    limit.upper
+                ));
+            }
+            if dq.abs() > limit.velocity * (1.0 + 1e-6) + tol {
+                return Err(format!(
+                    "{} joint {} moves at {:.3} rad/s, above its {:.3} rad/s limit",
+                    self.arm_name(i),
+                    j + 1,
+                    dq.abs(),
+                    limit.velocity
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    fn check_microphones(&mut self, obs: &Observation, t: f64) -> Result<(), String> {
         let mics = self.last_sound.len();
         if mics == 0 {
             return Ok(());
@@ -123,222 +252,462 @@ impl Envelope {
         Ok(())
     }
 
-    /// Brings every command within the envelope.
+    /// Brings every command within the envelope. A non-finite command is replaced by a hold of its arm
+    /// where it is, every other arm's command still passes the envelope, and the error is returned.
     pub fn apply(
         &mut self,
         commands: &mut ArmCommands,
         obs: &Observation,
         dt: f64,
     ) -> Result<(), String> {
-        let lo = Vector3::new(
-            self.limits.workspace_min.0,
-            self.limits.workspace_min.1,
-            self.limits.workspace_min.2,
-        );
-        let hi = Vector3::new(
-            self.limits.workspace_max.0,
-            self.limits.workspace_max.1,
-            self.limits.workspace_max.2,
-        );
-        let max_step = self.limits.max_speed * dt;
-        let max_turn = self.limits.max_angular_speed * dt;
+        let mut invalid = None;
         for (i, cmd) in commands.as_mut_slice().iter_mut().enumerate() {
-            if !cmd.is_valid() {
-                return Err(format!(
-                    "arm {i} was commanded a non-finite or negative value"
-                ));
-            }
-            let measured = obs.arms.get(i).map(|a| a.pose);
-            // Holding still where the arm is is always allowed, wherever it is: it needs no speed
-            // limit and no workspace clamp, and the next target is measured from there (as is the
-            // first target of a run).
-            let holding = measured == Some(cmd.target);
-            let from = if holding {
-                None
-            } else {
-                self.previous.get(i).copied().flatten().or(measured)
+            let Some(state) = obs.arms.get(i) else {
+                // The executor checks that the robot reports every arm; without a state, hold.
+                continue;
             };
-            let mut p = cmd.target.translation.vector;
-            let clamped = p.zip_zip_map(&lo, &hi, |v, l, h| v.clamp(l, h));
-            if clamped != p && !holding {
-                self.adjusted.workspace += 1;
-                p = clamped;
+            if !cmd.is_valid() {
+                invalid.get_or_insert(i);
+                let mut hold = ArmCommand::hold(state.pose);
+                hold.gripper = None;
+                *cmd = hold;
             }
-            let mut r = cmd.target.rotation;
-            if let Some(from) = from {
-                let step = p - from.translation.vector;
-                let n = step.norm();
-                if n > max_step {
-                    p = from.translation.vector + step * (max_step / n);
-                    self.adjusted.speed += 1;
-                }
-                let turn = from.rotation.angle_to(&r);
-                if turn > max_turn {
-                    // Turn toward the target at the angular speed limit.
-                    r = from.rotation.slerp(&r, max_turn / turn);
-                    self.adjusted.speed += 1;
-                }
-            }
-            cmd.target.translation.vector = p;
-            cmd.target.rotation = r;
-            if let Some(prev) = self.previous.get_mut(i) {
-                *prev = Some(cmd.target);
-            }
-            limit_effort(cmd, &self.limits, &mut self.adjusted);
+            self.limit_arm(i, cmd, obs, dt);
         }
-        Ok(())
+        match invalid {
+            Some(i) => Err(format!(
+                "{} was commanded a non-finite or negative value",
+                self.arm_name(i)
+            )),
+            None => Ok(()),
+        }
+    }
+
+    fn limit_arm(&mut self, i: usize, cmd: &mut ArmCommand, obs: &Observation, dt: f64) {
+        let state = &obs.arms[i];
+        let previous = self.tracks[i].sent;
+        self.limit_effort(cmd, previous.as_ref(), dt);
+        let holding = cmd.target == state.pose;
+        let requested = cmd.target;
+        let mut reshaped = false;
+        if holding {
+            self.tracks[i].rest();
+        } else {
+            self.limit_motion(i, cmd, dt);
+            reshaped |= self.limit_cone(i, cmd);
+            reshaped |= self.keep_apart(i, cmd, obs);
+            reshaped |= self.limit_tracking(cmd, state);
+            reshaped |= self.guard_breakthrough(i, cmd, state);
+        }
+        self.tracks[i].requested = Some(requested);
+        reshaped |= self.guard_force(cmd, state);
+        if let (Some(jacobian), Some(joints)) = (state.jacobian.as_ref(), self.joints.get(i))
+            && joints.len() == jacobian.ncols()
+        {
+            let joints = joints.clone();
+            reshaped |= self.limit_joints(cmd, state, jacobian, &joints);
+            if let Some(prev) = previous.as_ref() {
+                reshaped |= self.limit_torque_rate(cmd, prev, state, jacobian, dt);
+            }
+        }
+        if reshaped {
+            // The target was moved off its profile toward the tool: the profile restarts from rest.
+            self.tracks[i].rest();
+        }
+        self.tracks[i].sent = Some(*cmd);
+    }
+
+    fn limit_effort(&mut self, cmd: &mut ArmCommand, previous: Option<&ArmCommand>, dt: f64) {
+        let l = &self.limits;
+        let mut changed = false;
+        for (axis, k) in cmd.stiffness.iter_mut().enumerate() {
+            let (lo, hi, rate) = if axis < 3 {
+                (l.min_stiffness, l.max_stiffness, l.max_stiffness_rate)
+            } else {
+                (
+                    l.min_rotational_stiffness,
+                    l.max_rotational_stiffness,
+                    l.max_rotational_stiffness_rate,
+                )
+            };
+            let mut limited = k.clamp(lo, hi);
+            if let Some(prev) = previous {
+                limited = limited.min(prev.stiffness[axis].max(lo) + rate * dt);
+            }
+            if limited != *k {
+                *k = limited;
+                changed = true;
+            }
+        }
+        let zeta = cmd
+            .damping_ratio
+            .clamp(l.min_damping_ratio, l.max_damping_ratio);
+        if zeta != cmd.damping_ratio {
+            cmd.damping_ratio = zeta;
+            changed = true;
+        }
+        let (force_prev, torque_prev) = previous.map_or((None, None), |p| {
+            (Some(p.feedforward.force), Some(p.feedforward.torque))
+        });
+        changed |= limit_push(
+            &mut cmd.feedforward.force,
+            force_prev,
+            l.max_push,
+            l.max_push_rate * dt,
+        );
+        changed |= limit_push(
+            &mut cmd.feedforward.torque,
+            torque_prev,
+            l.max_push_torque,
+            l.max_push_torque_rate * dt,
+        );
+        if changed {
+            self.adjusted.effort += 1;
+        }
+    }
+
+    /// Workspace box, then the speed, acceleration and jerk profile from the previous setpoint.
+    fn limit_motion(&mut self, i: usize, cmd: &mut ArmCommand, dt: f64) {
+        let l = &self.limits;
+        let lo = Vector3::new(l.workspace_min.0, l.workspace_min.1, l.workspace_min.2);
+        let hi = Vector3::new(l.workspace_max.0, l.workspace_max.1, l.workspace_max.2);
+        let p = cmd.target.translation.vector;
+        let inside = p.zip_zip_map(&lo, &hi, |v, l, h| v.clamp(l, h));
+        if inside != p {
+            self.adjusted.workspace += 1;
+            cmd.target.translation.vector = inside;
+        }
+        let track = &mut self.tracks[i];
+        let Some(from) = track.sent.map(|c| c.target) else {
+            // The first command of a run starts from the measured pose, which the tracking limit
+            // bounds; there is no profile yet.
+            return;
+        };
+        let linear = Rates {
+            speed: l.max_speed,
+            acceleration: l.max_acceleration,
+            jerk: l.max_jerk,
+        };
+        let angular = Rates {
+            speed: l.max_angular_speed,
+            acceleration: l.max_angular_acceleration,
+            jerk: l.max_angular_jerk,
+        };
+        // How fast the skill's own target moves: the profile follows a moving target without lag.
+        let (target_velocity, target_turn) = match track.requested {
+            Some(r) => (
+                (cmd.target.translation.vector - r.translation.vector) / dt,
+                (cmd.target.rotation * r.rotation.inverse()).scaled_axis() / dt,
+            ),
+            None => (Vector3::zeros(), Vector3::zeros()),
+        };
+        let gap = cmd.target.translation.vector - from.translation.vector;
+        let (step, v, a) = profile_step(
+            gap,
+            target_velocity,
+            track.velocity,
+            track.acceleration,
+            dt,
+            linear,
+        );
+        let turn_gap = (cmd.target.rotation * from.rotation.inverse()).scaled_axis();
+        let (turn, w, alpha) = profile_step(
+            turn_gap,
+            target_turn,
+            track.angular_velocity,
+            track.angular_acceleration,
+            dt,
+            angular,
+        );
+        // A micrometre or a microradian short is the profile's rounding, not a reshaped command.
+        let reshaped = (step - gap).norm() > 1e-6 || (turn - turn_gap).norm() > 1e-6;
+        if reshaped {
+            self.adjusted.motion += 1;
+            cmd.target.translation.vector = from.translation.vector + step;
+            cmd.target.rotation = UnitQuaternion::from_scaled_axis(turn) * from.rotation;
+        }
+        (
+            track.velocity,
+            track.acceleration,
+            track.angular_velocity,
+            track.angular_acceleration,
+        ) = (v, a, w, alpha);
+    }
+
+    fn limit_cone(&mut self, i: usize, cmd: &mut ArmCommand) -> bool {
+        let Some(max_tilt) = self.cones.get(i).copied().flatten() else {
+            return false;
+        };
+        let axis = cmd.target.rotation * Vector3::z();
+        let tilt = axis.z.clamp(-1.0, 1.0).acos();
+        if tilt <= max_tilt {
+            return false;
+        }
+        let about = axis.cross(&Vector3::z());
+        let about = if about.norm() > 1e-9 {
+            about.normalize()
+        } else {
+            // Upside down: any horizontal axis turns it back.
+            Vector3::x()
+        };
+        cmd.target.rotation =
+            UnitQuaternion::from_scaled_axis(about * (tilt - max_tilt)) * cmd.target.rotation;
+        self.adjusted.cone += 1;
+        true
+    }
+
+    fn keep_apart(&mut self, i: usize, cmd: &mut ArmCommand, obs: &Observation) -> bool {
+        let min = self.limits.min_tool_separation;
+        if min <= 0.0 {
+            return false;
+        }
+        let mut moved = false;
+        for (j, other) in obs.arms.iter().enumerate() {
+            if j == i {
+                continue;
+            }
+            let centre = other.pose.translation.vector;
+            let d = cmd.target.translation.vector - centre;
+            if d.norm() >= min {
+                continue;
+            }
+            let out = if d.norm() > 1e-9 {
+                d.normalize()
+            } else {
+                let own = obs.arms[i].pose.translation.vector - centre;
+                if own.norm() > 1e-9 {
+                    own.normalize()
+                } else {
+                    Vector3::z()
+                }
+            };
+            cmd.target.translation.vector = centre + out * min;
+            moved = true;
+        }
+        if moved {
+            self.adjusted.separation += 1;
+        }
+        moved
+    }
+
+    fn limit_tracking(&mut self, cmd: &mut ArmCommand, state: &ArmState) -> bool {
+        let l = &self.limits;
+        let mut moved = false;
+        let here = state.pose.translation.vector;
+        let ahead = cmd.target.translation.vector - here;
+        if ahead.norm() > l.max_tracking_error {
+            cmd.target.translation.vector = here + ahead * (l.max_tracking_error / ahead.norm());
+            moved = true;
+        }
+        let angle = state.pose.rotation.angle_to(&cmd.target.rotation);
+        if angle > l.max_tracking_angle {
+            cmd.target.rotation = state
+                .pose
+                .rotation
+                .slerp(&cmd.target.rotation, l.max_tracking_angle / angle);
+            moved = true;
+        }
+        if moved {
+            self.adjusted.tracking += 1;
+        }
+        moved
+    }
+
+    fn guard_breakthrough(&mut self, i: usize, cmd: &mut ArmCommand, state: &ArmState) -> bool {
+        let ahead = cmd.target.translation.vector - state.pose.translation.vector;
+        if ahead.norm() < 1e-6 {
+            return false;
+        }
+        let towards =
+            Vector3::new(state.twist[0], state.twist[1], state.twist[2]).dot(&ahead.normalize());
+        let setpoint_speed = self.tracks[i].velocity.norm();
+        if towards - setpoint_speed <= self.limits.max_velocity_error {
+            return false;
+        }
+        cmd.target.translation = state.pose.translation;
+        cmd.feedforward.force = Vector3::zeros();
+        self.adjusted.breakthrough += 1;
+        true
+    }
+
+    fn guard_force(&mut self, cmd: &mut ArmCommand, state: &ArmState) -> bool {
+        let l = &self.limits;
+        let measured = state.wrench.force.norm();
+        let band = l.max_force * (1.0 - l.force_guard);
+        let allowed = l.max_force * ((l.max_force - measured) / band).clamp(0.0, 1.0);
+        let here = state.pose.translation.vector;
+        let ahead = cmd.target.translation.vector - here;
+        let asked = spring(&cmd.stiffness, &ahead) + cmd.feedforward.force;
+        let n = asked.norm();
+        if n <= allowed {
+            return false;
+        }
+        let s = allowed / n;
+        cmd.target.translation.vector = here + ahead * s;
+        cmd.feedforward.force *= s;
+        self.adjusted.force += 1;
+        true
+    }
+
+    fn limit_joints(
+        &mut self,
+        cmd: &mut ArmCommand,
+        state: &ArmState,
+        jacobian: &sous_api::Jacobian,
+        joints: &[JointInfo],
+    ) -> bool {
+        let tau = jacobian.transpose() * wrench_of(cmd, state);
+        let mut scale: f64 = 1.0;
+        let mut toward_limit = false;
+        let margin = self.limits.joint_position_margin;
+        for ((limit, t), q) in joints.iter().zip(tau.iter()).zip(&state.q) {
+            if t.abs() > limit.effort {
+                scale = scale.min(limit.effort / t.abs());
+            }
+            toward_limit |=
+                (*q > limit.upper - margin && *t > 0.0) || (*q < limit.lower + margin && *t < 0.0);
+        }
+        if toward_limit {
+            // Pushing a joint into its limit: hold the tool where it is instead.
+            scale = 0.0;
+        }
+        if scale >= 1.0 {
+            return false;
+        }
+        scale_wrench(cmd, state, scale);
+        self.adjusted.joints += 1;
+        true
+    }
+
+    fn limit_torque_rate(
+        &mut self,
+        cmd: &mut ArmCommand,
+        previous: &ArmCommand,
+        state: &ArmState,
+        jacobian: &sous_api::Jacobian,
+        dt: f64,
+    ) -> bool {
+        // The change the command makes, at the same measured state: the arm's own motion changes the
+        // torque too, but that is physics, not a command.
+        let change = jacobian.transpose() * (wrench_of(cmd, state) - wrench_of(previous, state));
+        let step = self.limits.max_joint_torque_rate * dt;
+        let largest = change.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        if largest <= step {
+            return false;
+        }
+        let s = step / largest;
+        let p = &previous.target.translation.vector;
+        cmd.target.translation.vector = p + (cmd.target.translation.vector - p) * s;
+        cmd.target.rotation = previous.target.rotation.slerp(&cmd.target.rotation, s);
+        let f = previous.feedforward;
+        cmd.feedforward.force = f.force + (cmd.feedforward.force - f.force) * s;
+        cmd.feedforward.torque = f.torque + (cmd.feedforward.torque - f.torque) * s;
+        for (k, k0) in cmd.stiffness.iter_mut().zip(previous.stiffness) {
+            *k = k0 + (*k - k0) * s;
+        }
+        self.adjusted.torque_rate += 1;
+        true
     }
 }
 
-fn limit_effort(cmd: &mut ArmCommand, limits: &SafetyLimits, adjusted: &mut Adjustments) {
-    let mut changed = false;
-    for (axis, k) in cmd.stiffness.iter_mut().enumerate() {
-        let max = if axis < 3 {
-            limits.max_stiffness
-        } else {
-            limits.max_rotational_stiffness
-        };
-        if *k > max {
-            *k = max;
-            changed = true;
+/// Time constant (s) with which a setpoint closes its last millimetre to a standing target.
+const CLOSING_TIME_CONSTANT: f64 = 0.005;
+
+/// One step of a setpoint profile: the setpoint, `gap` short of the target, follows a target that moves
+/// at `target_velocity` and closes its lag behind it, with its speed, acceleration and jerk within
+/// `rates`. It closes the lag no faster than it could brake to a stop (at most √(a d) at distance d)
+/// and exponentially at the end, which keeps it from overshooting and ringing about a standing
+/// target. Returns the step and
+/// the new velocity and acceleration.
+fn profile_step(
+    gap: Vector3<f64>,
+    target_velocity: Vector3<f64>,
+    velocity: Vector3<f64>,
+    acceleration: Vector3<f64>,
+    dt: f64,
+    rates: Rates,
+) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
+    let target_velocity = cap(target_velocity, rates.speed);
+    // The lag behind where the target was: what is left once the target's own motion is followed.
+    let lag = gap - target_velocity * dt;
+    let d = lag.norm();
+    // Far from the target, close at the speed from which half the acceleration limit brakes to a
+    // stop in the distance left (the other half absorbs the jerk limit's delay); near it, close the
+    // lag exponentially. A deadbeat step instead would demand more than the limits allow, and the
+    // setpoint would ring about the target.
+    let time_constant = CLOSING_TIME_CONSTANT.max(2.0 * dt);
+    let closing = if d > 0.0 {
+        lag * ((d / time_constant).min((rates.acceleration * d).sqrt()) / d)
+    } else {
+        Vector3::zeros()
+    };
+    let wanted = cap(target_velocity + closing, rates.speed);
+    let wanted_acceleration = (wanted - velocity) / dt;
+    let jerk = cap((wanted_acceleration - acceleration) / dt, rates.jerk);
+    let a = cap(acceleration + jerk * dt, rates.acceleration);
+    let v = cap(velocity + a * dt, rates.speed);
+    (v * dt, v, (v - velocity) / dt)
+}
+
+fn cap(v: Vector3<f64>, max: f64) -> Vector3<f64> {
+    let n = v.norm();
+    if n > max { v * (max / n) } else { v }
+}
+
+/// Caps a push at `max` and its change at `step` per cycle, except a change toward zero along the
+/// previous push (less push is always allowed). Returns whether it changed.
+fn limit_push(
+    push: &mut Vector3<f64>,
+    previous: Option<Vector3<f64>>,
+    max: f64,
+    step: f64,
+) -> bool {
+    let original = *push;
+    *push = cap(*push, max);
+    if let Some(prev) = previous {
+        let change = *push - prev;
+        let lessening = push.norm() <= prev.norm()
+            && push.cross(&prev).norm() <= 1e-9 * prev.norm().max(1.0)
+            && push.dot(&prev) >= 0.0;
+        if change.norm() > step && !lessening {
+            *push = prev + change * (step / change.norm());
         }
     }
-    let f = cmd.feedforward.force.norm();
-    if f > limits.max_push {
-        cmd.feedforward.force *= limits.max_push / f;
-        changed = true;
-    }
-    let m = cmd.feedforward.torque.norm();
-    if m > limits.max_push_torque {
-        cmd.feedforward.torque *= limits.max_push_torque / m;
-        changed = true;
-    }
-    if changed {
-        adjusted.effort += 1;
-    }
+    *push != original
+}
+
+fn spring(stiffness: &[f64; 6], ahead: &Vector3<f64>) -> Vector3<f64> {
+    Vector3::new(
+        stiffness[0] * ahead.x,
+        stiffness[1] * ahead.y,
+        stiffness[2] * ahead.z,
+    )
+}
+
+/// The static wrench a command asks of the arm at a measured state: `K (x_d − x) + f_ff`, linear
+/// then angular, world frame.
+fn wrench_of(cmd: &ArmCommand, state: &ArmState) -> Vector6<f64> {
+    let f = spring(
+        &cmd.stiffness,
+        &(cmd.target.translation.vector - state.pose.translation.vector),
+    ) + cmd.feedforward.force;
+    let e = (cmd.target.rotation * state.pose.rotation.inverse()).scaled_axis();
+    let m = Vector3::new(
+        cmd.stiffness[3] * e.x,
+        cmd.stiffness[4] * e.y,
+        cmd.stiffness[5] * e.z,
+    ) + cmd.feedforward.torque;
+    Vector6::new(f.x, f.y, f.z, m.x, m.y, m.z)
+}
+
+/// Scales the wrench a command asks for by `s`: the target toward the measured pose, the push down.
+fn scale_wrench(cmd: &mut ArmCommand, state: &ArmState, s: f64) {
+    let here = state.pose.translation.vector;
+    cmd.target.translation.vector = here + (cmd.target.translation.vector - here) * s;
+    cmd.target.rotation = state.pose.rotation.slerp(&cmd.target.rotation, s);
+    cmd.feedforward.force *= s;
+    cmd.feedforward.torque *= s;
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::scripted::ScriptedBackend;
-    use sous_api::Backend;
-    use sous_api::nalgebra::{Isometry3, Translation3};
-
-    #[test]
-    fn targets_are_kept_in_the_workspace_and_below_the_speed_limit() {
-        let mut b = ScriptedBackend::bimanual();
-        let mut obs = Observation::default();
-        b.observe(&mut obs).expect("observe");
-        let limits = SafetyLimits {
-            max_speed: 0.1,
-            ..Default::default()
-        };
-        let mut env = Envelope::new(limits, b.info());
-        let start = obs.arms[0].pose.translation.vector;
-        let far = Isometry3::from_parts(Translation3::new(9.0, 0.0, 0.3), Default::default());
-        let mut cmds = ArmCommands::new(vec![
-            ArmCommand::hold(far),
-            ArmCommand::hold(obs.arms[1].pose),
-        ]);
-        env.apply(&mut cmds, &obs, 0.001).expect("valid");
-        let moved = (cmds.as_slice()[0].target.translation.vector - start).norm();
-        assert!((moved - 0.1 * 0.001).abs() < 1e-12, "moved {moved}");
-        assert_eq!(env.adjusted.speed, 1);
-        assert_eq!(env.adjusted.workspace, 1);
-    }
-
-    #[test]
-    fn excessive_force_and_stalled_wrench_stop_the_run() {
-        let mut env = Envelope::new(SafetyLimits::default(), ScriptedBackend::bimanual().info());
-        let mut obs = Observation {
-            t: 1.0,
-            arms: vec![Default::default()],
-            ..Default::default()
-        };
-        obs.arms[0].wrench_t = 1.0;
-        assert!(env.check_observation(&obs, 1.0).is_ok());
-        obs.arms[0].wrench.force.z = 100.0;
-        assert!(
-            env.check_observation(&obs, 1.0)
-                .unwrap_err()
-                .contains("safety limit")
-        );
-        obs.arms[0].wrench.force.z = 0.0;
-        obs.arms[0].wrench_t = 0.9;
-        assert!(
-            env.check_observation(&obs, 1.0)
-                .unwrap_err()
-                .contains("not updated")
-        );
-        obs.arms[0].wrench_t = f64::NAN;
-        assert!(
-            env.check_observation(&obs, 1.0)
-                .unwrap_err()
-                .contains("not updated")
-        );
-        // A frozen observation whose own clock stopped with the wrench is caught by the executor's.
-        obs.t = 0.9;
-        obs.arms[0].wrench_t = 0.9;
-        assert!(
-            env.check_observation(&obs, 1.0)
-                .unwrap_err()
-                .contains("not updated")
-        );
-    }
-
-    #[test]
-    fn a_microphone_that_stops_delivering_samples_is_a_dropout() {
-        let mut info = ScriptedBackend::bimanual().info().clone();
-        info.mics = vec![
-            sous_api::MicInfo { name: "a".into() },
-            sous_api::MicInfo { name: "b".into() },
-        ];
-        let mut env = Envelope::new(SafetyLimits::default(), &info);
-        let mut obs = Observation::default();
-        obs.audio.channels = 2;
-        obs.audio.samples = vec![0.01, 0.02, -0.01, 0.03];
-        assert!(env.check_observation(&obs, 0.0).is_ok());
-        // Channel 1 goes flat, then nothing arrives at all.
-        obs.audio.samples = vec![0.01, 0.0, -0.02, 0.0];
-        assert!(env.check_observation(&obs, 0.03).is_ok());
-        obs.audio.samples.clear();
-        assert!(env.check_observation(&obs, 0.04).is_ok());
-        let err = env.check_observation(&obs, 0.06).unwrap_err();
-        assert!(err.contains("microphone 1 has dropped out"), "{err}");
-        obs.audio.channels = 1;
-        assert!(
-            env.check_observation(&obs, 0.06)
-                .unwrap_err()
-                .contains("1 channels where the robot has 2")
-        );
-    }
-
-    #[test]
-    fn orientation_turns_and_rotational_effort_are_limited() {
-        let mut b = ScriptedBackend::bimanual();
-        let mut obs = Observation::default();
-        b.observe(&mut obs).expect("observe");
-        let limits = SafetyLimits {
-            max_angular_speed: 1.0,
-            ..Default::default()
-        };
-        let mut env = Envelope::new(limits, b.info());
-        let mut turned = obs.arms[0].pose;
-        turned.rotation =
-            sous_api::nalgebra::UnitQuaternion::from_euler_angles(0.0, 0.0, 1.5) * turned.rotation;
-        let mut cmd = ArmCommand::hold(turned);
-        cmd.stiffness = [600.0, 600.0, 600.0, 1e6, 1e6, 1e6];
-        cmd.feedforward.torque.z = 50.0;
-        let mut cmds = ArmCommands::new(vec![cmd, ArmCommand::hold(obs.arms[1].pose)]);
-        env.apply(&mut cmds, &obs, 0.001).expect("valid");
-        let sent = cmds.as_slice()[0];
-        let turn = obs.arms[0].pose.rotation.angle_to(&sent.target.rotation);
-        assert!(
-            (turn - 0.001).abs() < 1e-9,
-            "turned {turn} rad in one cycle"
-        );
-        assert_eq!(sent.stiffness[3], 300.0);
-        assert!((sent.feedforward.torque.norm() - 5.0).abs() < 1e-9);
-    }
-}
+mod tests;

@@ -68,6 +68,7 @@ impl ScriptedBackend {
                     name: (*n).into(),
                     base: Isometry3::identity(),
                     tool: "tool".into(),
+                    joints: Vec::new(),
                 })
                 .collect(),
             mics: Vec::new(),

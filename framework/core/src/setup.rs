@@ -11,7 +11,7 @@ use std::path::Path;
 
 /// The top-level struct name of the RON setup file at `path`.
 pub fn setup_kind(path: &Path) -> Result<String, SetupError> {
-    let text = std::fs::read_to_string(path).map_err(|e| {
+    let text = sous_api::input::read_text(path).map_err(|e| {
         SetupError::new(format!(
             "{}: cannot read the setup file: {e}",
             path.display()
@@ -70,7 +70,7 @@ impl Registry {
         let description = entry.backend.describe(path)?;
         description
             .safety
-            .validate()
+            .validate_for(&description.info)
             .map_err(|e| SetupError::new(format!("{}: {e}", path.display())))?;
         Ok(description)
     }

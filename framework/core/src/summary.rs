@@ -46,6 +46,8 @@ pub struct RunSummary {
     pub safety_stops: Vec<SafetyStop>,
     /// Skills halted during the run.
     pub halts: u64,
+    /// How many commands the safety envelope reshaped, per kind of limit.
+    pub envelope: crate::safety::Adjustments,
     /// Leaves that failed with an error.
     pub errors: Vec<(String, String)>,
 }
@@ -89,6 +91,7 @@ pub fn summarize(
         peak_force_n,
         safety_stops: report.safety_stops.clone(),
         halts: report.halts,
+        envelope: report.envelope,
         errors: report.errors.clone(),
     }
 }

@@ -200,7 +200,7 @@ pub struct FoodFile {
 impl FoodFile {
     /// Reads and checks a food file.
     pub fn from_file(path: &Path) -> Result<FoodFile, FoodError> {
-        let text = std::fs::read_to_string(path).map_err(|e| FoodError::Io {
+        let text = sous_api::input::read_text(path).map_err(|e| FoodError::Io {
             path: path.to_path_buf(),
             message: e.to_string(),
         })?;
@@ -222,51 +222,88 @@ impl FoodFile {
         Ok(food)
     }
 
-    /// Checks ranges: every range `(default, min, max)` with `0 <= min <= default <= max`, Poisson's
-    /// ratio in [0, 0.5), crispness in [0, 1], loss factor in (0, 1], finite φ.
+    /// Checks every value against its documented range ([`limits`], `docs/inputs.md`): each range
+    /// `(default, min, max)` finite with `min <= default <= max` inside its field's range (a food
+    /// between 5 mm and 0.5 m, for instance), Poisson's ratio in [0, 0.5), crispness in [0, 1], loss
+    /// factor in (0, 1], φ in 0..=10 cm, the name a plain class name. The message names the field.
     pub fn validate(&self, path: &Path) -> Result<(), FoodError> {
-        let bad = |message: String| FoodError::Invalid {
+        self.check().map_err(|message| FoodError::Invalid {
             path: path.to_path_buf(),
             message,
-        };
+        })
+    }
+
+    fn check(&self) -> Result<(), String> {
+        use limits::*;
+        class_name("name", &self.name)?;
+        if let Some(v) = &self.variant_of {
+            class_name("variant_of", v)?;
+        }
         let m = &self.material;
         let mut ranges = vec![
-            ("density", m.density),
-            ("youngs_mpa", m.youngs_mpa),
-            ("toughness", m.toughness),
-            ("skin_toughness", m.skin_toughness),
-            ("skin_thickness", m.skin_thickness),
-            ("friction", m.friction),
-            ("skin_friction", m.skin_friction),
+            ("material.density", m.density, DENSITY, "kg/m³"),
+            ("material.youngs_mpa", m.youngs_mpa, YOUNGS_MPA, "MPa"),
+            ("material.toughness", m.toughness, TOUGHNESS, "J/m²"),
+            (
+                "material.skin_toughness",
+                m.skin_toughness,
+                TOUGHNESS,
+                "J/m²",
+            ),
+            (
+                "material.skin_thickness",
+                m.skin_thickness,
+                SKIN_THICKNESS_MM,
+                "mm",
+            ),
+            ("material.friction", m.friction, FRICTION, ""),
+            ("material.skin_friction", m.skin_friction, FRICTION, ""),
         ];
-        if let Some(r) = m.rind_toughness {
-            ranges.push(("rind_toughness", r));
-        }
-        if let Some(r) = m.hollow_wall {
-            ranges.push(("hollow_wall", r));
-        }
-        if let Some(r) = m.stone_diameter {
-            ranges.push(("stone_diameter", r));
-        }
-        if let Some(r) = m.skin_youngs_mpa {
-            ranges.push(("skin_youngs_mpa", r));
-        }
-        if let Some(r) = m.body_stiffness {
-            ranges.push(("body_stiffness", r));
+        let optional = [
+            (
+                "material.rind_toughness",
+                m.rind_toughness,
+                TOUGHNESS,
+                "J/m²",
+            ),
+            ("material.hollow_wall", m.hollow_wall, HOLLOW_WALL_MM, "mm"),
+            (
+                "material.stone_diameter",
+                m.stone_diameter,
+                STONE_DIAMETER_MM,
+                "mm",
+            ),
+            (
+                "material.skin_youngs_mpa",
+                m.skin_youngs_mpa,
+                YOUNGS_MPA,
+                "MPa",
+            ),
+            (
+                "material.body_stiffness",
+                m.body_stiffness,
+                BODY_STIFFNESS,
+                "N/mm",
+            ),
+        ];
+        for (name, r, lim, unit) in optional {
+            if let Some(r) = r {
+                ranges.push((name, r, lim, unit));
+            }
         }
         match &self.shape {
             Shape::Cylinder { diameter, length } => {
-                ranges.push(("diameter", *diameter));
-                ranges.push(("length", *length));
+                ranges.push(("shape.diameter", *diameter, SIZE_MM, "mm"));
+                ranges.push(("shape.length", *length, SIZE_MM, "mm"));
             }
             Shape::Cone {
                 base_diameter,
                 tip_diameter,
                 length,
             } => {
-                ranges.push(("base_diameter", *base_diameter));
-                ranges.push(("tip_diameter", *tip_diameter));
-                ranges.push(("length", *length));
+                ranges.push(("shape.base_diameter", *base_diameter, SIZE_MM, "mm"));
+                ranges.push(("shape.tip_diameter", *tip_diameter, TIP_MM, "mm"));
+                ranges.push(("shape.length", *length, SIZE_MM, "mm"));
             }
             Shape::Ellipsoid {
                 length,
@@ -278,39 +315,105 @@ impl FoodFile {
                 width,
                 height,
             } => {
-                ranges.push(("length", *length));
-                ranges.push(("width", *width));
-                ranges.push(("height", *height));
+                ranges.push(("shape.length", *length, SIZE_MM, "mm"));
+                ranges.push(("shape.width", *width, SIZE_MM, "mm"));
+                ranges.push(("shape.height", *height, SIZE_MM, "mm"));
             }
         }
-        for (name, r) in ranges {
-            if !r.is_valid() || r.1 < 0.0 {
-                return Err(bad(format!(
-                    "{name} = ({}, {}, {}) must be (default, min, max) with 0 <= min <= default <= max",
-                    r.0, r.1, r.2
-                )));
+        for (name, r, (min, max), unit) in ranges {
+            let Range(d, lo, hi) = r;
+            if !(r.is_valid() && lo >= min && hi <= max) {
+                return Err(format!(
+                    "{name} = ({d}, {lo}, {hi}) must be (default, min, max) with {min} <= min <= default <= max <= {max}{}",
+                    if unit.is_empty() {
+                        String::new()
+                    } else {
+                        format!(" {unit}")
+                    }
+                ));
             }
         }
         if !(m.poisson >= 0.0 && m.poisson < 0.5) {
-            return Err(bad(format!(
-                "poisson must be in [0, 0.5), got {}",
-                m.poisson
-            )));
+            return Err(format!("poisson must be in [0, 0.5), got {}", m.poisson));
         }
         if !(0.0..=1.0).contains(&m.crispness)
             || m.loss_factor.is_nan()
             || m.loss_factor <= 0.0
             || m.loss_factor > 1.0
         {
-            return Err(bad(
-                "crispness must be in [0, 1] and loss_factor in (0, 1]".into()
-            ));
+            return Err("crispness must be in [0, 1] and loss_factor in (0, 1]".into());
         }
-        if !(self.dmp.phi_x.is_finite() && self.dmp.phi_z.is_finite()) {
-            return Err(bad("dmp.phi_x and dmp.phi_z must be finite".into()));
+        for (name, v, (min, max), unit) in [
+            (
+                "material.skin_roughness",
+                m.skin_roughness,
+                SKIN_ROUGHNESS,
+                "",
+            ),
+            (
+                "material.membrane_tension",
+                m.membrane_tension,
+                MEMBRANE_TENSION,
+                " N/m",
+            ),
+            ("dmp.phi_x", self.dmp.phi_x, PHI_CM, " cm"),
+            ("dmp.phi_z", self.dmp.phi_z, PHI_CM, " cm"),
+        ] {
+            if !(v.is_finite() && v >= min && v <= max) {
+                return Err(format!(
+                    "{name} must be a finite number within {min}..={max}{unit}, got {v}"
+                ));
+            }
         }
         Ok(())
     }
+}
+
+/// The documented range of every number of a food file (`docs/inputs.md` gives the reasons), as
+/// `(min, max)`, inclusive, in the file's units.
+pub mod limits {
+    /// Length, diameter, width or height of a food (mm): a pea-sized piece to a watermelon.
+    pub const SIZE_MM: (f64, f64) = (5.0, 500.0);
+    /// Diameter at a cone's thin end (mm).
+    pub const TIP_MM: (f64, f64) = (1.0, 500.0);
+    /// Density (kg/m³): bread (≈ 200) to dense roots, with margin.
+    pub const DENSITY: (f64, f64) = (50.0, 2000.0);
+    /// Young's modulus (MPa): soft tofu (≈ 0.005) to frozen fruit and rind, with margin.
+    pub const YOUNGS_MPA: (f64, f64) = (1e-4, 2e4);
+    /// Fracture toughness (J/m²).
+    pub const TOUGHNESS: (f64, f64) = (0.1, 1e5);
+    /// Skin or rind thickness (mm).
+    pub const SKIN_THICKNESS_MM: (f64, f64) = (0.0, 50.0);
+    /// A friction coefficient.
+    pub const FRICTION: (f64, f64) = (0.0, 2.0);
+    /// Wall of a hollow food (mm).
+    pub const HOLLOW_WALL_MM: (f64, f64) = (0.1, 250.0);
+    /// Diameter of a stone (mm).
+    pub const STONE_DIAMETER_MM: (f64, f64) = (1.0, 300.0);
+    /// Whole-body stiffness under a knife (N/mm).
+    pub const BODY_STIFFNESS: (f64, f64) = (1e-3, 1e5);
+    /// Skin roughness gain.
+    pub const SKIN_ROUGHNESS: (f64, f64) = (0.0, 10.0);
+    /// Membrane tension of a taut skin (N/m).
+    pub const MEMBRANE_TENSION: (f64, f64) = (0.0, 1e4);
+    /// The slicing DMP features φ₁ˣ, φ₁ᶻ (cm): no motion up to half a 20 cm knife edge.
+    pub const PHI_CM: (f64, f64) = (0.0, 10.0);
+}
+
+/// A food class name, which becomes a file name (`foods/<name>.ron`): 1 to 64 lowercase letters,
+/// digits and `_`.
+pub fn class_name(field: &str, v: &str) -> Result<(), String> {
+    if v.is_empty()
+        || v.len() > 64
+        || !v
+            .chars()
+            .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_')
+    {
+        return Err(format!(
+            "{field} must be a food name of 1 to 64 lowercase letters, digits and `_`, got {v:?}"
+        ));
+    }
+    Ok(())
 }
 
 #[cfg(test)]
@@ -372,5 +475,60 @@ mod tests {
         food.material.poisson = 0.3;
         food.dmp.phi_x = f64::NAN;
         assert!(food.validate(&path).is_err());
+    }
+
+    /// Every number must be finite and in its documented range; RON's `NaN` and `inf` literals
+    /// included. Each case names its field.
+    #[test]
+    fn hostile_values_are_refused_naming_the_field() {
+        let path = foods_dir().join("cucumber.ron");
+        let text = std::fs::read_to_string(&path).expect("cucumber");
+        for (from, to, says) in [
+            (
+                "diameter: (42, 35, 50)",
+                "diameter: (0, 0, 0)",
+                "shape.diameter",
+            ),
+            (
+                "length: (200, 180, 230)",
+                "length: (20000, 18000, 23000)",
+                "shape.length",
+            ),
+            (
+                "density: (950, 940, 1100)",
+                "density: (NaN, 940, 1100)",
+                "material.density",
+            ),
+            (
+                "youngs_mpa: (2.5, 2.0, 3.0)",
+                "youngs_mpa: (2.5, 2.0, inf)",
+                "material.youngs_mpa",
+            ),
+            (
+                "skin_roughness: 0.15",
+                "skin_roughness: NaN",
+                "material.skin_roughness",
+            ),
+            (
+                "crispness: 0.6",
+                "crispness: 0.6, membrane_tension: inf",
+                "material.membrane_tension",
+            ),
+            ("loss_factor: 0.1", "loss_factor: -inf", "loss_factor"),
+            ("phi_x: 1.0", "phi_x: 1e300", "dmp.phi_x"),
+            (
+                "name: \"cucumber\"",
+                "name: \"../../etc/passwd\"",
+                "name must be a food name",
+            ),
+        ] {
+            assert!(text.contains(from), "{from}");
+            let bad = text.replacen(from, to, 1);
+            let e = FoodFile::from_str(&bad, &path).expect_err(to);
+            assert!(
+                matches!(e, FoodError::Invalid { .. }) && e.to_string().contains(says),
+                "{to}: {e}"
+            );
+        }
     }
 }

@@ -16,6 +16,7 @@
 use nalgebra::{
     DVector, Isometry3, Matrix6, Matrix6xX, Translation3, Unit, UnitQuaternion, Vector3, Vector6,
 };
+use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
 
 /// Why a URDF could not be used or a kinematic query could not be answered.
@@ -195,11 +196,185 @@ fn edit_distance(a: &str, b: &str) -> usize {
     prev[b.len()]
 }
 
+/// The most links (and so joints) a URDF may have: a bimanual robot with hands has about a hundred.
+pub const MAX_LINKS: usize = 1000;
+/// The most joints on the path from the root to any link.
+pub const MAX_CHAIN: usize = 64;
+/// The deepest XML element nesting read (a URDF nests about five levels).
+pub const MAX_XML_DEPTH: usize = 64;
+/// The most XML elements read (the Panda's URDF has about 150; a thousand links with visuals and
+/// collisions about 10 000).
+pub const MAX_XML_ELEMENTS: usize = 100_000;
+/// The largest translation of a joint origin along any axis (m).
+pub const MAX_OFFSET: f64 = 10.0;
+/// The largest magnitude of a revolute joint limit (rad): two turns each way; a joint that turns
+/// further is continuous.
+pub const MAX_REVOLUTE: f64 = 4.0 * std::f64::consts::PI;
+/// The largest magnitude of a prismatic joint limit (m).
+pub const MAX_PRISMATIC: f64 = 10.0;
+/// The largest velocity limit (rad/s or m/s), far above any manipulator's (the Panda's is 2.6 rad/s).
+pub const MAX_VELOCITY: f64 = 1000.0;
+/// The largest effort limit (Nm or N), far above any manipulator's (the Panda's is 87 Nm).
+pub const MAX_EFFORT: f64 = 1.0e6;
+
+/// How deep XML elements nest in `text` and how many there are, counted without parsing: the URDF
+/// parser is recursive and slow on huge files, so a file of millions of (nested) elements must be
+/// refused before it reaches it. Returns the byte offset of the first element beyond
+/// [`MAX_XML_DEPTH`] or [`MAX_XML_ELEMENTS`], with what is wrong.
+fn xml_beyond_limits(text: &str) -> Option<(usize, String)> {
+    let b = text.as_bytes();
+    let mut depth = 0usize;
+    let mut elements = 0usize;
+    let mut i = 0;
+    while i < b.len() {
+        if b[i] != b'<' {
+            i += 1;
+            continue;
+        }
+        let rest = &text[i..];
+        let at = i;
+        let skip_to = move |end: &str| rest.find(end).map_or(b.len(), |p| at + p + end.len());
+        if rest.starts_with("<!--") {
+            i = skip_to("-->");
+        } else if rest.starts_with("<![CDATA[") {
+            i = skip_to("]]>");
+        } else if rest.starts_with("<?") {
+            i = skip_to("?>");
+        } else if rest.starts_with("<!") {
+            i = skip_to(">");
+        } else if rest.starts_with("</") {
+            depth = depth.saturating_sub(1);
+            i = skip_to(">");
+        } else {
+            // An opening tag: find its end outside quoted attribute values.
+            let start = i;
+            let mut quote = None;
+            i += 1;
+            while i < b.len() {
+                match (quote, b[i]) {
+                    (None, q @ (b'"' | b'\'')) => quote = Some(q),
+                    (Some(q), c) if c == q => quote = None,
+                    (None, b'>') => break,
+                    _ => {}
+                }
+                i += 1;
+            }
+            elements += 1;
+            if elements > MAX_XML_ELEMENTS {
+                return Some((
+                    start,
+                    format!("the file has more than {MAX_XML_ELEMENTS} XML elements"),
+                ));
+            }
+            let self_closing = i > 0 && i < b.len() && b[i - 1] == b'/';
+            if !self_closing {
+                depth += 1;
+                if depth > MAX_XML_DEPTH {
+                    return Some((
+                        start,
+                        format!("XML elements nest deeper than {MAX_XML_DEPTH} levels"),
+                    ));
+                }
+            }
+            i += 1;
+        }
+    }
+    None
+}
+
+/// Line and column (1-based) of a byte offset.
+fn line_col(text: &str, pos: usize) -> (usize, usize) {
+    let pos = pos.min(text.len());
+    let before = text.get(..pos).unwrap_or(text);
+    let line = before.matches('\n').count() + 1;
+    let col = before.len() - before.rfind('\n').map_or(0, |p| p + 1) + 1;
+    (line, col)
+}
+
+fn finite3(v: &[f64; 3]) -> bool {
+    v.iter().all(|x| x.is_finite())
+}
+
+/// Checks one joint's numbers: origin, axis and limits (see `docs/inputs.md`).
+fn check_joint_numbers(j: &urdf_rs::Joint, kind: Option<JointKind>) -> Result<(), String> {
+    let name = &j.name;
+    let (xyz, rpy) = (&j.origin.xyz.0, &j.origin.rpy.0);
+    if !finite3(xyz) || !finite3(rpy) {
+        return Err(format!(
+            "joint `{name}` has a non-finite origin (xyz {xyz:?}, rpy {rpy:?})"
+        ));
+    }
+    if xyz.iter().any(|v| v.abs() > MAX_OFFSET) {
+        return Err(format!(
+            "joint `{name}` has an origin {xyz:?} m farther than {MAX_OFFSET} m along an axis"
+        ));
+    }
+    let axis = Vector3::from(j.axis.xyz.0);
+    if !finite3(&j.axis.xyz.0) || (kind.is_some() && axis.norm() <= 1e-9) {
+        return Err(format!("joint `{name}` has a zero or invalid axis"));
+    }
+    let l = &j.limit;
+    for (what, v) in [
+        ("lower", l.lower),
+        ("upper", l.upper),
+        ("velocity", l.velocity),
+        ("effort", l.effort),
+    ] {
+        if !v.is_finite() {
+            return Err(format!(
+                "joint `{name}` has a non-finite {what} limit ({v})"
+            ));
+        }
+    }
+    let Some(kind) = kind else {
+        return Ok(());
+    };
+    if kind != JointKind::Continuous {
+        let max = if kind == JointKind::Prismatic {
+            MAX_PRISMATIC
+        } else {
+            MAX_REVOLUTE
+        };
+        if l.lower > l.upper {
+            return Err(format!(
+                "joint `{name}` has limits lower = {}, upper = {}; lower must not exceed upper",
+                l.lower, l.upper
+            ));
+        }
+        if l.lower.abs() > max || l.upper.abs() > max {
+            return Err(format!(
+                "joint `{name}` has limits lower = {}, upper = {}; they must be within ±{max:.4}",
+                l.lower, l.upper
+            ));
+        }
+        for (what, v, max) in [
+            ("velocity", l.velocity, MAX_VELOCITY),
+            ("effort", l.effort, MAX_EFFORT),
+        ] {
+            if !(v > 0.0 && v <= max) {
+                return Err(format!(
+                    "joint `{name}` needs a positive {what} limit of at most {max}, got {v}"
+                ));
+            }
+        }
+    } else if !(l.velocity >= 0.0
+        && l.velocity <= MAX_VELOCITY
+        && l.effort >= 0.0
+        && l.effort <= MAX_EFFORT)
+    {
+        return Err(format!(
+            "joint `{name}` has velocity {} and effort {} limits; they must be within 0..={MAX_VELOCITY} and 0..={MAX_EFFORT}",
+            l.velocity, l.effort
+        ));
+    }
+    Ok(())
+}
+
 impl RobotModel {
-    /// Reads a URDF file.
+    /// Reads a URDF file (at most [`sous_api::input::MAX_TEXT_BYTES`]).
     pub fn from_urdf_file(path: impl AsRef<Path>) -> Result<Self, KinError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|e| KinError::Io {
+        let text = sous_api::input::read_text(path).map_err(|e| KinError::Io {
             path: path.to_path_buf(),
             message: e.to_string(),
         })?;
@@ -207,8 +382,24 @@ impl RobotModel {
     }
 
     /// Reads URDF text; `source` names it in error messages.
+    ///
+    /// Besides the URDF schema, it checks that the joints form one tree (one root link, every link
+    /// named once, every joint between two defined links, no link the child of two joints, no
+    /// cycle), at most [`MAX_LINKS`] links, at most [`MAX_CHAIN`] joints from the root to any link,
+    /// and every number finite and in range (origins within [`MAX_OFFSET`], non-zero axes of movable
+    /// joints, limits `lower <= upper`, positive velocity and effort): a model that loads can be
+    /// walked without ever looping.
     pub fn from_urdf_str(text: &str, source: impl AsRef<Path>) -> Result<Self, KinError> {
         let source = source.as_ref().to_path_buf();
+        if let Some((pos, message)) = xml_beyond_limits(text) {
+            let (line, col) = line_col(text, pos);
+            return Err(KinError::Invalid {
+                path: source,
+                line,
+                col,
+                message,
+            });
+        }
         let robot = urdf_rs::read_from_string(text).map_err(|e| KinError::Parse {
             path: source.clone(),
             message: e.to_string(),
@@ -222,21 +413,67 @@ impl RobotModel {
                 message,
             }
         };
+        if robot.links.len() > MAX_LINKS || robot.joints.len() > MAX_LINKS {
+            return Err(KinError::Invalid {
+                path: source.clone(),
+                line: 1,
+                col: 1,
+                message: format!(
+                    "the URDF has {} links and {} joints; sous reads at most {MAX_LINKS} of each",
+                    robot.links.len(),
+                    robot.joints.len()
+                ),
+            });
+        }
+        if robot.links.is_empty() {
+            return Err(KinError::Invalid {
+                path: source.clone(),
+                line: 1,
+                col: 1,
+                message: "the URDF has no links".into(),
+            });
+        }
         let links: Vec<String> = robot.links.iter().map(|l| l.name.clone()).collect();
+        let mut link_index: HashMap<&str, usize> = HashMap::with_capacity(links.len());
+        for (i, l) in links.iter().enumerate() {
+            if link_index.insert(l.as_str(), i).is_some() {
+                return Err(invalid(l, format!("two links are named `{l}`")));
+            }
+        }
+        let mut joint_names: HashSet<&str> = HashSet::with_capacity(robot.joints.len());
+        let mut parent_of: Vec<Option<usize>> = vec![None; links.len()];
+        let mut children: Vec<Vec<usize>> = vec![Vec::new(); links.len()];
         let mut joints = Vec::with_capacity(robot.joints.len());
         for j in &robot.joints {
-            for end in [&j.parent.link, &j.child.link] {
-                if !links.iter().any(|l| l == end) {
-                    return Err(invalid(
+            if !joint_names.insert(j.name.as_str()) {
+                return Err(invalid(
+                    &j.name,
+                    format!("two joints are named `{}`", j.name),
+                ));
+            }
+            let mut ends = [0usize; 2];
+            for (end, link) in ends.iter_mut().zip([&j.parent.link, &j.child.link]) {
+                *end = *link_index.get(link.as_str()).ok_or_else(|| {
+                    invalid(
                         &j.name,
                         format!(
-                            "joint `{}` refers to link `{end}`, which is not defined",
+                            "joint `{}` refers to link `{link}`, which is not defined",
                             j.name
                         ),
-                    ));
-                }
+                    )
+                })?;
             }
-            if joints.iter().any(|o: &UrdfJoint| o.child == j.child.link) {
+            let [parent, child] = ends;
+            if parent == child {
+                return Err(invalid(
+                    &j.name,
+                    format!(
+                        "joint `{}` has link `{}` as both parent and child; a URDF must be a tree",
+                        j.name, j.child.link
+                    ),
+                ));
+            }
+            if parent_of[child].is_some() {
                 return Err(invalid(
                     &j.name,
                     format!(
@@ -245,6 +482,8 @@ impl RobotModel {
                     ),
                 ));
             }
+            parent_of[child] = Some(parent);
+            children[parent].push(child);
             let kind = match j.joint_type {
                 urdf_rs::JointType::Fixed => None,
                 urdf_rs::JointType::Revolute => Some(JointKind::Revolute),
@@ -260,22 +499,9 @@ impl RobotModel {
                     ));
                 }
             };
+            check_joint_numbers(j, kind).map_err(|m| invalid(&j.name, m))?;
             let axis = Vector3::from(j.axis.xyz.0);
-            if kind.is_some() && !(axis.norm() > 1e-9 && axis.iter().all(|v| v.is_finite())) {
-                return Err(invalid(
-                    &j.name,
-                    format!("joint `{}` has a zero or invalid axis", j.name),
-                ));
-            }
             let origin = pose_to_isometry(&j.origin);
-            if !origin.translation.vector.iter().all(|v| v.is_finite())
-                || !origin.rotation.coords.iter().all(|v| v.is_finite())
-            {
-                return Err(invalid(
-                    &j.name,
-                    format!("joint `{}` has a non-finite origin", j.name),
-                ));
-            }
             let limits = match kind {
                 Some(JointKind::Continuous) => JointLimits {
                     lower: f64::NEG_INFINITY,
@@ -290,29 +516,6 @@ impl RobotModel {
                     effort: j.limit.effort,
                 },
             };
-            if matches!(kind, Some(JointKind::Revolute | JointKind::Prismatic)) {
-                if !(limits.lower.is_finite()
-                    && limits.upper.is_finite()
-                    && limits.lower <= limits.upper)
-                {
-                    return Err(invalid(
-                        &j.name,
-                        format!(
-                            "joint `{}` has limits lower = {}, upper = {}; lower must not exceed upper",
-                            j.name, limits.lower, limits.upper
-                        ),
-                    ));
-                }
-                if limits.velocity.is_nan() || limits.velocity <= 0.0 {
-                    return Err(invalid(
-                        &j.name,
-                        format!(
-                            "joint `{}` needs a positive velocity limit, got {}",
-                            j.name, limits.velocity
-                        ),
-                    ));
-                }
-            }
             joints.push(UrdfJoint {
                 name: j.name.clone(),
                 parent: j.parent.link.clone(),
@@ -322,6 +525,62 @@ impl RobotModel {
                 kind,
                 limits,
             });
+        }
+        // One root, and every link reachable from it within MAX_CHAIN joints: then the joints form
+        // a tree (each link has at most one parent, so a cycle would leave its links unreachable).
+        let roots: Vec<usize> = (0..links.len())
+            .filter(|&i| parent_of[i].is_none())
+            .collect();
+        let root = match roots.as_slice() {
+            [r] => *r,
+            [] => {
+                return Err(KinError::Invalid {
+                    path: source.clone(),
+                    line: 1,
+                    col: 1,
+                    message: "the URDF has no root link: every link is a joint's child, so its joints form a cycle".into(),
+                });
+            }
+            [_, second, ..] => {
+                let names: Vec<&str> = roots.iter().take(5).map(|&i| links[i].as_str()).collect();
+                return Err(invalid(
+                    &links[*second],
+                    format!(
+                        "the URDF has {} root links ({}{}); its joints must connect all links into one tree",
+                        roots.len(),
+                        names.join(", "),
+                        if roots.len() > 5 { ", …" } else { "" }
+                    ),
+                ));
+            }
+        };
+        let mut depth: Vec<Option<usize>> = vec![None; links.len()];
+        depth[root] = Some(0);
+        let mut queue = std::collections::VecDeque::from([root]);
+        while let Some(l) = queue.pop_front() {
+            let d = depth[l].unwrap_or(0) + 1;
+            for &c in &children[l] {
+                if d > MAX_CHAIN {
+                    return Err(invalid(
+                        &links[c],
+                        format!(
+                            "link `{}` is more than {MAX_CHAIN} joints from the root link",
+                            links[c]
+                        ),
+                    ));
+                }
+                depth[c] = Some(d);
+                queue.push_back(c);
+            }
+        }
+        if let Some(l) = (0..links.len()).find(|&i| depth[i].is_none()) {
+            return Err(invalid(
+                &links[l],
+                format!(
+                    "link `{}` cannot be reached from the root link `{}`: its joints form a cycle",
+                    links[l], links[root]
+                ),
+            ));
         }
         Ok(RobotModel {
             name: robot.name,
@@ -392,7 +651,9 @@ impl RobotModel {
         let mut path = Vec::new();
         let mut link = tip.to_string();
         while link != base {
-            let Some(j) = self.joints.iter().find(|j| j.child == link) else {
+            // A loaded model is a tree, so the walk reaches the root within the number of joints.
+            let found = self.joints.iter().find(|j| j.child == link);
+            let Some(j) = found.filter(|_| path.len() < self.joints.len()) else {
                 return Err(KinError::UnknownLink {
                     name: tip.to_string(),
                     hint: format!(": `{tip}` does not descend from `{base}`"),
@@ -762,6 +1023,87 @@ mod tests {
             RobotModel::from_urdf_str("<robot", "x.urdf"),
             Err(KinError::Parse { .. })
         ));
+    }
+
+    /// Every structural or numeric fault of a URDF is a located `Invalid` error naming it, never a
+    /// model that would loop when a chain is walked.
+    #[test]
+    fn hostile_urdfs_are_refused_with_located_errors() {
+        let j2 = r#"<joint name="j2" type="revolute"><parent link="b"/><child link="c"/>"#;
+        let cases: Vec<(String, &str)> = vec![
+            // A cycle besides the root: a -> b, and c <-> tip.
+            (
+                TWO_LINK
+                    .replace(j2, r#"<joint name="j2" type="revolute"><parent link="tip"/><child link="c"/>"#),
+                "cannot be reached from the root link `a`",
+            ),
+            // Every link a child: no root at all.
+            (
+                TWO_LINK.replace(
+                    "</robot>",
+                    r#"<joint name="back" type="fixed"><parent link="tip"/><child link="a"/></joint></robot>"#,
+                ),
+                "no root link",
+            ),
+            (
+                TWO_LINK.replace(j2, r#"<joint name="j2" type="revolute"><parent link="c"/><child link="c"/>"#),
+                "both parent and child",
+            ),
+            (
+                TWO_LINK.replace(r#"<link name="tip"/>"#, r#"<link name="tip"/><link name="tip"/>"#),
+                "two links are named `tip`",
+            ),
+            (
+                TWO_LINK.replace(r#"<link name="tip"/>"#, r#"<link name="tip"/><link name="lost"/>"#),
+                "2 root links",
+            ),
+            (TWO_LINK.replace(r#"xyz="1 0 0" rpy"#, r#"xyz="NaN 0 0" rpy"#), "non-finite origin"),
+            (TWO_LINK.replace(r#"xyz="1 0 0" rpy"#, r#"xyz="1e9 0 0" rpy"#), "farther than 10 m"),
+            (TWO_LINK.replacen(r#"<axis xyz="0 0 1"/>"#, r#"<axis xyz="0 0 0"/>"#, 1), "zero or invalid axis"),
+            (TWO_LINK.replacen(r#"lower="-3" upper="3""#, r#"lower="3" upper="-3""#, 1), "must not exceed upper"),
+            (TWO_LINK.replacen(r#"lower="-3" upper="3""#, r#"lower="-inf" upper="3""#, 1), "non-finite lower"),
+            (TWO_LINK.replacen(r#"lower="-3" upper="3""#, r#"lower="-300" upper="3""#, 1), "within ±12.5664"),
+            (TWO_LINK.replacen(r#"velocity="1""#, r#"velocity="0""#, 1), "positive velocity"),
+            (TWO_LINK.replacen(r#"effort="1""#, r#"effort="-5""#, 1), "positive effort"),
+            (
+                format!("<robot name=\"deep\">{}{}</robot>", "<a>".repeat(100), "</a>".repeat(100)),
+                "nest deeper than 64",
+            ),
+        ];
+        for (text, says) in cases {
+            match RobotModel::from_urdf_str(&text, "bad.urdf") {
+                Err(e @ KinError::Invalid { line, .. }) => {
+                    let shown = e.to_string();
+                    assert!(shown.contains(says), "expected `{says}`, got: {shown}");
+                    assert!(shown.starts_with("bad.urdf:") && line > 0, "{shown}");
+                }
+                other => panic!("expected `{says}`, got {other:?}"),
+            }
+        }
+        // A chain longer than MAX_CHAIN joints.
+        let n = MAX_CHAIN + 2;
+        let mut long = String::from("<robot name=\"long\">");
+        for i in 0..n {
+            long.push_str(&format!("<link name=\"l{i}\"/>"));
+        }
+        for i in 1..n {
+            long.push_str(&format!(
+                "<joint name=\"j{i}\" type=\"fixed\"><parent link=\"l{}\"/><child link=\"l{i}\"/></joint>",
+                i - 1
+            ));
+        }
+        long.push_str("</robot>");
+        let e = RobotModel::from_urdf_str(&long, "long.urdf").expect_err("too long");
+        assert!(e.to_string().contains("more than 64 joints"), "{e}");
+        let many = format!(
+            "<robot name=\"m\">{}</robot>",
+            "<link name=\"x\"/>".repeat(MAX_XML_ELEMENTS)
+        );
+        let e = RobotModel::from_urdf_str(&many, "many.urdf").expect_err("too many");
+        assert!(
+            e.to_string().contains("more than 100000 XML elements"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -84,6 +84,7 @@ fn a_node_returns_commands_only_for_the_arms_it_wrote() {
         name: name.into(),
         base: Isometry3::identity(),
         tool: String::new(),
+        joints: Vec::new(),
     };
     let context = CreateContext {
         backend: BackendInfo {

@@ -28,6 +28,28 @@ pub enum FeatureError {
         /// The value given.
         value: f64,
     },
+    /// A window or hop longer than sous analyses.
+    #[error("{what} must be at most {max} s, got {value}")]
+    TooLong {
+        /// `window` or `hop`.
+        what: &'static str,
+        /// The longest accepted, seconds.
+        max: f64,
+        /// The value given.
+        value: f64,
+    },
+    /// An analysis that would compute more windows than sous does in one run.
+    #[error(
+        "{windows} windows of {channels} channel(s) is more than the {max} channel-windows sous analyses at once; use a longer hop"
+    )]
+    TooManyWindows {
+        /// Windows in the file at this hop.
+        windows: usize,
+        /// Channels of the file.
+        channels: usize,
+        /// The most channel-windows analysed.
+        max: usize,
+    },
     /// A sample that is NaN or infinite.
     #[error("sample {index} of channel {channel} is not finite ({value})")]
     NonFinite {

@@ -29,10 +29,20 @@ impl Audio {
     }
 }
 
-/// Reads a WAV file: 8, 16, 24 or 32-bit integer PCM or 32-bit float, any number of channels, at
-/// 44.1 kHz, every sample finite.
+/// The most channels a WAV file may have (a multichannel audio interface has up to 64).
+pub const MAX_CHANNELS: usize = 64;
+
+/// The longest window or hop, seconds.
+pub const MAX_SECONDS: f64 = 60.0;
+
+/// The most windows times channels [`analyse`] computes (some seconds of work on one core; 1000 s
+/// of one channel at the default hop of 0.1 s): a longer hop covers a longer file.
+pub const MAX_CHANNEL_WINDOWS: usize = 10_000;
+
+/// Reads a WAV file of at most [`sous_api::input::MAX_WAV_BYTES`]: 8, 16, 24 or 32-bit integer PCM
+/// or 32-bit float, 1 to [`MAX_CHANNELS`] channels, at 44.1 kHz, every sample finite.
 pub fn read_wav(path: &Path) -> Result<Audio, FeatureError> {
-    let file = std::fs::File::open(path)?;
+    let file = sous_api::input::open_capped(path, sous_api::input::MAX_WAV_BYTES)?;
     read_wav_from(std::io::BufReader::new(file))
 }
 
@@ -41,8 +51,10 @@ pub fn read_wav_from<R: Read>(reader: R) -> Result<Audio, FeatureError> {
     let reader = hound::WavReader::new(reader).map_err(wav_error)?;
     let spec = reader.spec();
     let n_ch = spec.channels as usize;
-    if n_ch == 0 {
-        return Err(FeatureError::Wav("zero channels".into()));
+    if n_ch == 0 || n_ch > MAX_CHANNELS {
+        return Err(FeatureError::Wav(format!(
+            "{n_ch} channels; sous reads 1 to {MAX_CHANNELS}"
+        )));
     }
     if spec.sample_rate != SAMPLE_RATE {
         return Err(FeatureError::SampleRate {
@@ -121,9 +133,16 @@ pub fn seconds_to_samples(what: &'static str, seconds: f64) -> Result<usize, Fea
             value: seconds,
         });
     }
+    if seconds > MAX_SECONDS {
+        return Err(FeatureError::TooLong {
+            what,
+            max: MAX_SECONDS,
+            value: seconds,
+        });
+    }
     let n = (seconds * f64::from(SAMPLE_RATE)).round();
     let min = if what == "window" { MIN_WINDOW } else { 1 };
-    if n < min as f64 || n > 1e12 {
+    if n < min as f64 {
         return Err(FeatureError::WindowTooShort {
             min,
             got: n as usize,
@@ -188,8 +207,15 @@ pub fn analyse(audio: &Audio, window: usize, hop: usize) -> Result<Report, Featu
     if hop == 0 {
         return Err(FeatureError::WindowTooShort { min: 1, got: 0 });
     }
-    let mut ex = Extractor::new(window)?;
     let count = 1 + (n - window) / hop;
+    if count.saturating_mul(audio.channels.len()) > MAX_CHANNEL_WINDOWS {
+        return Err(FeatureError::TooManyWindows {
+            windows: count,
+            channels: audio.channels.len(),
+            max: MAX_CHANNEL_WINDOWS,
+        });
+    }
+    let mut ex = Extractor::new(window)?;
     let mut windows = Vec::with_capacity(count);
     for w in 0..count {
         let start = w * hop;

@@ -175,3 +175,70 @@ fn durations_are_checked() {
     }
     assert!(wav::seconds_to_samples("window", 1e-6).is_err());
 }
+
+/// A PCM WAV header: `fmt_len` is the fmt chunk's stated size, `data_len` the data chunk's.
+fn header(channels: u16, rate: u32, bits: u16, block_align: u16, data_len: u32) -> Vec<u8> {
+    let mut h = Vec::new();
+    h.extend_from_slice(b"RIFF");
+    h.extend_from_slice(&(36u32.wrapping_add(data_len)).to_le_bytes());
+    h.extend_from_slice(b"WAVEfmt ");
+    h.extend_from_slice(&16u32.to_le_bytes());
+    h.extend_from_slice(&1u16.to_le_bytes());
+    h.extend_from_slice(&channels.to_le_bytes());
+    h.extend_from_slice(&rate.to_le_bytes());
+    h.extend_from_slice(&(rate.wrapping_mul(u32::from(block_align))).to_le_bytes());
+    h.extend_from_slice(&block_align.to_le_bytes());
+    h.extend_from_slice(&bits.to_le_bytes());
+    h.extend_from_slice(b"data");
+    h.extend_from_slice(&data_len.to_le_bytes());
+    h
+}
+
+/// Hostile headers and sizes are refused with an error, never a panic or an allocation the file
+/// does not back; windows, hops and the amount of analysis are bounded.
+#[test]
+fn hostile_wavs_are_refused_without_allocating() {
+    let samples = vec![0u8; 4410 * 2];
+    let cases: Vec<(&str, Vec<u8>)> = vec![
+        ("many_channels.wav", header(100, 44100, 16, 200, 8800)),
+        ("zero_channels.wav", header(0, 44100, 16, 0, 8820)),
+        ("zero_bits.wav", header(1, 44100, 0, 0, 8820)),
+        ("zero_rate.wav", header(1, 0, 16, 2, 8820)),
+        ("huge_data.wav", header(1, 44100, 16, 2, u32::MAX)),
+        ("odd_bits.wav", header(1, 44100, 12, 2, 8820)),
+    ];
+    for (name, mut bytes) in cases {
+        bytes.extend_from_slice(&samples);
+        let p = tmp(name);
+        std::fs::write(&p, &bytes).expect("write");
+        let e = err_of(&p);
+        assert!(!e.to_string().is_empty(), "{name}");
+        if name == "many_channels.wav" {
+            assert!(
+                e.to_string().contains("100 channels; sous reads 1 to 64"),
+                "{name}: {e}"
+            );
+        }
+    }
+    // Larger than the cap: refused from its size (a sparse file takes no disk space).
+    let p = tmp("huge.wav");
+    let f = std::fs::File::create(&p).expect("create");
+    f.set_len(sous_api::input::MAX_WAV_BYTES + 1)
+        .expect("sparse");
+    let e = err_of(&p);
+    assert!(e.to_string().contains("up to 67108864 bytes"), "{e}");
+    std::fs::remove_file(&p).expect("remove");
+    // Windows and hops longer than a minute, and an analysis of too many windows.
+    assert!(matches!(
+        wav::seconds_to_samples("window", 1e6),
+        Err(FeatureError::TooLong { .. })
+    ));
+    let audio = Audio {
+        sample_rate: 44100,
+        channels: vec![vec![0.0; 44100 * 3]],
+    };
+    assert!(matches!(
+        wav::analyse(&audio, 4410, 1),
+        Err(FeatureError::TooManyWindows { .. })
+    ));
+}

@@ -184,6 +184,12 @@ impl ArmSim {
         self.twist = Vector6::new(twist[0], twist[1], twist[2], twist[3], twist[4], twist[5]);
     }
 
+    /// The tool Jacobian in the world frame, for a seven-joint arm.
+    pub fn jacobian(&self) -> Option<sous_api::Jacobian> {
+        (self.jac_world.ncols() == ARM_JOINTS)
+            .then(|| sous_api::Jacobian::from_column_slice(self.jac_world.as_slice()))
+    }
+
     /// Summed absolute joint speed (rad/s), which drives the motor noise.
     pub fn joint_speed(&self) -> f64 {
         self.dq.iter().map(|d| d.abs()).sum()

@@ -70,7 +70,7 @@ pub struct SimBackend {
     thresholds: [f64; 6],
 }
 
-fn resolve(base: &Path, rel: &str) -> PathBuf {
+pub(crate) fn resolve(base: &Path, rel: &str) -> PathBuf {
     let p = Path::new(rel);
     if p.is_absolute() {
         p.to_path_buf()
@@ -187,7 +187,10 @@ impl SimBackend {
         } else {
             Some(AudioEngine::new(&setup, &gains, ego, audio_rng))
         };
-        let info = crate::package::backend_info(&setup, audio.is_some());
+        let mut info = crate::package::backend_info(&setup, audio.is_some());
+        for (described, arm) in info.arms.iter_mut().zip(&arms) {
+            described.joints = arm.limits.iter().map(crate::package::joint_info).collect();
+        }
         let last_cmd = arms.iter().map(|a| ArmCommand::hold(a.pose)).collect();
         let n = arms.len();
         Ok(SimBackend {
@@ -219,6 +222,11 @@ impl SimBackend {
     /// The setup this simulator was built from.
     pub fn setup(&self) -> &SimSetup {
         &self.setup
+    }
+
+    /// The commands of the latest period, per arm, as the simulator applied them.
+    pub fn last_commands(&self) -> &[ArmCommand] {
+        &self.last_cmd
     }
 
     /// The food file of the food on the board.
@@ -317,6 +325,7 @@ impl Backend for SimBackend {
             s.dq = a.dq;
             s.pose = a.pose;
             s.twist = a.twist;
+            s.jacobian = a.jacobian();
             let (w, wt) = match self.stalled_wrench[i] {
                 Some((w, t)) => (w, t),
                 None => (self.wrench[i].sample, self.wrench[i].sample_t),

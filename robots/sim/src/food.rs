@@ -105,6 +105,11 @@ impl FoodLibrary {
 
     /// Loads the food called `name`.
     pub fn load(&self, name: &str) -> Result<FoodSpec, SimError> {
+        // The name becomes a file name: a plain class name, never a path out of the folder.
+        sous_food::class_name("the food", name).map_err(|message| SimError::Invalid {
+            path: self.dir.clone(),
+            message,
+        })?;
         let path = self.dir.join(format!("{name}.ron"));
         if !path.is_file() {
             let names = self.names().unwrap_or_default();

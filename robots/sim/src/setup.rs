@@ -54,7 +54,7 @@ pub enum SimError {
 
 /// Reads a RON file into `T`, turning ron's spanned errors into located [`SimError::Syntax`].
 pub(crate) fn read_ron<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<T, SimError> {
-    let text = std::fs::read_to_string(path).map_err(|e| SimError::Io {
+    let text = sous_api::input::read_text(path).map_err(|e| SimError::Io {
         path: path.to_path_buf(),
         message: e.to_string(),
     })?;
@@ -393,46 +393,233 @@ impl SimSetup {
         Ok(setup)
     }
 
-    /// Checks ranges and cross references.
+    /// Checks every value against its documented range (`docs/inputs.md`, the limits in
+    /// [`limits`]) and the cross references (arm and microphone names of faults). The message names
+    /// the file and the field.
     pub fn validate(&self, path: &Path) -> Result<(), SimError> {
-        let bad = |message: String| SimError::Invalid {
+        self.check().map_err(|message| SimError::Invalid {
             path: path.to_path_buf(),
             message,
-        };
-        let positive = |name: &str, v: f64| -> Result<(), SimError> {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(bad(format!("{name} must be positive, got {v}")))
-            }
-        };
-        positive("control_rate", self.control_rate)?;
-        positive("audio_rate", self.audio_rate)?;
-        positive("wrench.rate", self.wrench.rate)?;
-        if self.wrench.rate > self.control_rate {
-            return Err(bad("wrench.rate cannot exceed control_rate".into()));
+        })
+    }
+
+    fn check(&self) -> Result<(), String> {
+        use limits::*;
+        use sous_api::input::check_range as range;
+        name("urdf", &self.urdf, 4096)?;
+        name("foods_dir", &self.foods_dir, 4096)?;
+        if let Some(f) = &self.food {
+            food_name("food", f)?;
         }
-        if self.substeps == 0 || self.substeps > 100 {
-            return Err(bad(format!(
-                "substeps must be 1..=100, got {}",
+        range(
+            "control_rate",
+            self.control_rate,
+            CONTROL_RATE.0,
+            CONTROL_RATE.1,
+            "Hz",
+        )?;
+        if !(1..=MAX_SUBSTEPS).contains(&self.substeps) {
+            return Err(format!(
+                "substeps must be within 1..={MAX_SUBSTEPS}, got {}",
                 self.substeps
-            )));
+            ));
         }
-        if self.arms.is_empty() {
-            return Err(bad("the setup has no arms".into()));
+        range(
+            "audio_rate",
+            self.audio_rate,
+            AUDIO_RATE.0,
+            AUDIO_RATE.1,
+            "Hz",
+        )?;
+        let nyquist = self.audio_rate / 2.0;
+        self.check_arms()?;
+        let k = &self.knife;
+        range(
+            "knife.edge_length",
+            k.edge_length,
+            EDGE_LENGTH.0,
+            EDGE_LENGTH.1,
+            "m",
+        )?;
+        range(
+            "knife.blade_height",
+            k.blade_height,
+            BLADE_HEIGHT.0,
+            BLADE_HEIGHT.1,
+            "m",
+        )?;
+        range("knife.spine", k.spine, SPINE.0, SPINE.1, "m")?;
+        if k.spine >= k.blade_height {
+            return Err("knife.spine must be thinner than knife.blade_height".into());
         }
-        for a in &self.arms {
-            positive(
-                &format!("arm `{}` cartesian_mass", a.name),
-                a.cartesian_mass,
-            )?;
-            positive(
-                &format!("arm `{}` rotational_inertia", a.name),
-                a.rotational_inertia,
-            )?;
-            if self.arms.iter().filter(|b| b.name == a.name).count() > 1 {
-                return Err(bad(format!("two arms are named `{}`", a.name)));
+        let [lo, hi] = k.sharpness_bsi;
+        range("knife.sharpness_bsi[0]", lo, BSI.0, BSI.1, "")?;
+        range(
+            "knife.sharpness_bsi[1]",
+            hi,
+            lo,
+            BSI.1,
+            "(and not below sharpness_bsi[0])",
+        )?;
+        range(
+            "knife.embedded_damping",
+            k.embedded_damping,
+            ZETA.0,
+            ZETA.1,
+            "",
+        )?;
+        let t = &self.tongs;
+        range(
+            "tongs.max_width",
+            t.max_width,
+            TONG_WIDTH.0,
+            TONG_WIDTH.1,
+            "m",
+        )?;
+        range("tongs.speed", t.speed, TONG_SPEED.0, TONG_SPEED.1, "m/s")?;
+        range(
+            "tongs.gripping_damping",
+            t.gripping_damping,
+            ZETA.0,
+            ZETA.1,
+            "",
+        )?;
+        let b = &self.board;
+        position("board.center", &b.center)?;
+        for (i, (v, (lo, hi))) in b.size.iter().zip(BOARD_SIZE).enumerate() {
+            range(&format!("board.size[{i}]"), *v, lo, hi, "m")?;
+        }
+        range(
+            "board.stiffness",
+            b.stiffness,
+            BOARD_STIFFNESS.0,
+            BOARD_STIFFNESS.1,
+            "N/m",
+        )?;
+        range(
+            "board.damping_ratio",
+            b.damping_ratio,
+            BOARD_DAMPING.0,
+            BOARD_DAMPING.1,
+            "",
+        )?;
+        range("board.friction", b.friction, FRICTION.0, FRICTION.1, "")?;
+        range("board.roughness", b.roughness, GAIN.0, GAIN.1, "")?;
+        for (what, modes) in [
+            ("knife.modes", &k.modes),
+            ("tongs.modes", &t.modes),
+            ("board.modes", &b.modes),
+        ] {
+            if modes.len() > crate::audio::MAX_MODES {
+                return Err(format!(
+                    "{what} has {} modes; at most {} are synthesised",
+                    modes.len(),
+                    crate::audio::MAX_MODES
+                ));
             }
+            for (i, m) in modes.iter().enumerate() {
+                let field = |f: &str| format!("{what}[{i}].{f}");
+                range(
+                    &field("hz"),
+                    m.hz,
+                    MODE_HZ_MIN,
+                    nyquist,
+                    "Hz (the Nyquist frequency of audio_rate)",
+                )?;
+                if m.hz >= nyquist {
+                    return Err(format!(
+                        "{} = {} Hz is not below the Nyquist frequency {nyquist} Hz",
+                        field("hz"),
+                        m.hz
+                    ));
+                }
+                range(&field("zeta"), m.zeta, ZETA.0, ZETA.1, "")?;
+                range(&field("gain"), m.gain, GAIN.0, GAIN.1, "")?;
+            }
+        }
+        position2("food_placement.center", &self.food_placement.center)?;
+        self.check_mics(nyquist)?;
+        range(
+            "gain_spread_db",
+            self.gain_spread_db,
+            GAIN_SPREAD_DB.0,
+            GAIN_SPREAD_DB.1,
+            "dB",
+        )?;
+        self.check_wrench()?;
+        let e = &self.ego_noise;
+        range(
+            "ego_noise.idle",
+            e.idle,
+            EGO_AMPLITUDE.0,
+            EGO_AMPLITUDE.1,
+            "(full scale)",
+        )?;
+        range(
+            "ego_noise.per_speed",
+            e.per_speed,
+            EGO_AMPLITUDE.0,
+            EGO_AMPLITUDE.1,
+            "(full scale per rad/s)",
+        )?;
+        range(
+            "ego_noise.hz_per_rad_s",
+            e.hz_per_rad_s,
+            0.0,
+            EGO_HZ_PER_RAD_S,
+            "Hz·s/rad",
+        )?;
+        range(
+            "ego_noise.idle_hz",
+            e.idle_hz,
+            0.0,
+            nyquist,
+            "Hz (the Nyquist frequency)",
+        )?;
+        self.check_faults()
+    }
+
+    fn check_arms(&self) -> Result<(), String> {
+        use limits::*;
+        use sous_api::input::check_range as range;
+        if self.arms.is_empty() || self.arms.len() > MAX_ARMS {
+            return Err(format!(
+                "the setup has {} arms; it needs 1..={MAX_ARMS}",
+                self.arms.len()
+            ));
+        }
+        for (i, a) in self.arms.iter().enumerate() {
+            let field = |f: &str| format!("arms[{i}] (`{}`).{f}", a.name);
+            name(&format!("arms[{i}].name"), &a.name, MAX_NAME)?;
+            name(&field("flange_link"), &a.flange_link, MAX_NAME)?;
+            if self.arms[..i].iter().any(|b| b.name == a.name) {
+                return Err(format!("two arms are named `{}`", a.name));
+            }
+            pose(&field("base"), &a.base, MAX_POSITION)?;
+            pose(&field("tool_frame"), &a.tool_frame, MAX_TOOL_OFFSET)?;
+            for (j, q) in a.q0.iter().enumerate() {
+                range(
+                    &field(&format!("q0[{j}]")),
+                    *q,
+                    -MAX_ANGLE,
+                    MAX_ANGLE,
+                    "rad",
+                )?;
+            }
+            range(
+                &field("cartesian_mass"),
+                a.cartesian_mass,
+                CARTESIAN_MASS.0,
+                CARTESIAN_MASS.1,
+                "kg",
+            )?;
+            range(
+                &field("rotational_inertia"),
+                a.rotational_inertia,
+                INERTIA.0,
+                INERTIA.1,
+                "kg·m²",
+            )?;
         }
         if self
             .arms
@@ -441,84 +628,267 @@ impl SimSetup {
             .count()
             != 1
         {
-            return Err(bad("the setup needs exactly one arm with tool Knife".into()));
+            return Err("the setup needs exactly one arm with tool Knife".into());
         }
-        positive("knife.edge_length", self.knife.edge_length)?;
-        positive("knife.spine", self.knife.spine)?;
-        positive("knife.blade_height", self.knife.blade_height)?;
-        positive("board.stiffness", self.board.stiffness)?;
-        for (i, s) in self.board.size.iter().enumerate() {
-            positive(&format!("board.size[{i}]"), *s)?;
-        }
-        for (what, modes) in [
-            ("knife", &self.knife.modes),
-            ("tongs", &self.tongs.modes),
-            ("board", &self.board.modes),
-        ] {
-            if modes.len() > crate::audio::MAX_MODES {
-                return Err(bad(format!(
-                    "{what} has {} modes; at most {} are synthesised",
-                    modes.len(),
-                    crate::audio::MAX_MODES
-                )));
-            }
-        }
-        for m in self
-            .knife
-            .modes
+        if self
+            .arms
             .iter()
-            .chain(&self.tongs.modes)
-            .chain(&self.board.modes)
+            .filter(|a| a.tool == ToolKind::Tongs)
+            .count()
+            > 1
         {
-            positive("mode hz", m.hz)?;
-            if m.hz >= self.audio_rate / 2.0 {
-                return Err(bad(format!(
-                    "mode at {} Hz is above the Nyquist frequency",
-                    m.hz
-                )));
-            }
-            if !(m.zeta > 0.0 && m.zeta < 1.0) {
-                return Err(bad(format!(
-                    "mode damping must be in (0, 1), got {}",
-                    m.zeta
-                )));
-            }
+            return Err("the setup has more than one arm with tool Tongs".into());
         }
-        for m in &self.mics {
-            if self.mics.iter().filter(|n| n.name == m.name).count() > 1 {
-                return Err(bad(format!("two microphones are named `{}`", m.name)));
-            }
-            positive(&format!("mic `{}` highpass_hz", m.name), m.highpass_hz)?;
-            positive(&format!("mic `{}` resonance_hz", m.name), m.resonance_hz)?;
+        Ok(())
+    }
+
+    fn check_mics(&self, nyquist: f64) -> Result<(), String> {
+        use limits::*;
+        use sous_api::input::check_range as range;
+        if self.mics.len() > MAX_MICS {
+            return Err(format!(
+                "the setup has {} microphones; at most {MAX_MICS} are synthesised",
+                self.mics.len()
+            ));
         }
-        for f in &self.faults {
+        for (i, m) in self.mics.iter().enumerate() {
+            let field = |f: &str| format!("mics[{i}] (`{}`).{f}", m.name);
+            name(&format!("mics[{i}].name"), &m.name, MAX_NAME)?;
+            if self.mics[..i].iter().any(|n| n.name == m.name) {
+                return Err(format!("two microphones are named `{}`", m.name));
+            }
+            if let MicMount::UnderBoard(xy) = &m.mount {
+                position2(&field("mount"), xy)?;
+            }
+            range(
+                &field("gain_db"),
+                m.gain_db,
+                MIC_GAIN_DB.0,
+                MIC_GAIN_DB.1,
+                "dB",
+            )?;
+            range(
+                &field("highpass_hz"),
+                m.highpass_hz,
+                HIGHPASS_HZ.0,
+                HIGHPASS_HZ.1,
+                "Hz",
+            )?;
+            range(
+                &field("resonance_hz"),
+                m.resonance_hz,
+                RESONANCE_HZ_MIN,
+                nyquist,
+                "Hz (the Nyquist frequency)",
+            )?;
+            if m.highpass_hz >= m.resonance_hz {
+                return Err(format!(
+                    "{} must be below resonance_hz",
+                    field("highpass_hz")
+                ));
+            }
+            range(
+                &field("noise_floor_dbfs"),
+                m.noise_floor_dbfs,
+                NOISE_FLOOR_DBFS.0,
+                NOISE_FLOOR_DBFS.1,
+                "dBFS",
+            )?;
+        }
+        Ok(())
+    }
+
+    fn check_wrench(&self) -> Result<(), String> {
+        use limits::*;
+        use sous_api::input::check_range as range;
+        let w = &self.wrench;
+        range(
+            "wrench.rate",
+            w.rate,
+            WRENCH_RATE_MIN,
+            self.control_rate,
+            "Hz (at most control_rate)",
+        )?;
+        range(
+            "wrench.cutoff_hz",
+            w.cutoff_hz,
+            CUTOFF_HZ_MIN,
+            self.control_rate / 2.0,
+            "Hz (half the control rate)",
+        )?;
+        range("wrench.bias_force", w.bias_force, 0.0, BIAS_FORCE, "N")?;
+        range("wrench.bias_torque", w.bias_torque, 0.0, BIAS_TORQUE, "Nm")?;
+        range("wrench.noise_rest", w.noise_rest, 0.0, NOISE_REST, "N")?;
+        range(
+            "wrench.noise_per_speed",
+            w.noise_per_speed,
+            0.0,
+            NOISE_PER_SPEED,
+            "N·s/m",
+        )?;
+        let [lo, hi] = w.payload_error;
+        range(
+            "wrench.payload_error[0]",
+            lo,
+            -PAYLOAD_ERROR,
+            PAYLOAD_ERROR,
+            "kg",
+        )?;
+        range(
+            "wrench.payload_error[1]",
+            hi,
+            lo,
+            PAYLOAD_ERROR,
+            "kg (and not below payload_error[0])",
+        )?;
+        range(
+            "wrench.friction_residual",
+            w.friction_residual,
+            0.0,
+            FRICTION_RESIDUAL,
+            "N",
+        )?;
+        range("wrench.drift", w.drift, 0.0, DRIFT, "N/√s")?;
+        for (i, v) in w.contact_thresholds.iter().enumerate() {
+            let (max, unit) = if i < 3 {
+                (CONTACT_FORCE, "N")
+            } else {
+                (CONTACT_TORQUE, "Nm")
+            };
+            range(
+                &format!("wrench.contact_thresholds[{i}]"),
+                *v,
+                CONTACT_MIN,
+                max,
+                unit,
+            )?;
+        }
+        Ok(())
+    }
+
+    fn check_faults(&self) -> Result<(), String> {
+        use limits::*;
+        use sous_api::input::check_range as range;
+        if self.faults.len() > MAX_FAULTS {
+            return Err(format!(
+                "the setup has {} faults; at most {MAX_FAULTS}",
+                self.faults.len()
+            ));
+        }
+        for (i, f) in self.faults.iter().enumerate() {
+            let field = |n: &str| format!("faults[{i}].{n}");
+            let time = |n: &str, v: f64| range(&field(n), v, 0.0, MAX_TIME, "s");
+            let duration = |d: &Option<f64>| match d {
+                Some(d) => range(&field("duration"), *d, MIN_DURATION, MAX_TIME, "s"),
+                None => Ok(()),
+            };
             let (mic, arm) = match f {
-                Fault::MicDropout { mic, .. } => (Some(mic), None),
-                Fault::NanSample {
-                    stream: FaultStream::Mic(m),
-                    ..
-                } => (Some(m), None),
-                Fault::WrenchStall { arm, .. } | Fault::WrenchSpike { arm, .. } => {
+                Fault::MicDropout {
+                    mic,
+                    start,
+                    duration: d,
+                } => {
+                    time("start", *start)?;
+                    duration(d)?;
+                    (Some(mic), None)
+                }
+                Fault::WrenchStall {
+                    arm,
+                    start,
+                    duration: d,
+                } => {
+                    time("start", *start)?;
+                    duration(d)?;
                     (None, Some(arm))
                 }
-                Fault::NanSample {
-                    stream: FaultStream::Wrench(a),
-                    ..
-                } => (None, Some(a)),
+                Fault::WrenchSpike { arm, at, force } => {
+                    time("at", *at)?;
+                    for (k, v) in force.iter().enumerate() {
+                        range(
+                            &field(&format!("force[{k}]")),
+                            *v,
+                            -SPIKE_FORCE,
+                            SPIKE_FORCE,
+                            "N",
+                        )?;
+                    }
+                    (None, Some(arm))
+                }
+                Fault::NanSample { stream, at } => {
+                    time("at", *at)?;
+                    match stream {
+                        FaultStream::Mic(m) => (Some(m), None),
+                        FaultStream::Wrench(a) => (None, Some(a)),
+                    }
+                }
             };
             if let Some(m) = mic
                 && !self.mics.iter().any(|x| &x.name == m)
             {
-                return Err(bad(format!(
+                return Err(format!(
                     "fault names microphone `{m}`, which the setup does not have"
-                )));
+                ));
             }
             if let Some(a) = arm
                 && !self.arms.iter().any(|x| &x.name == a)
             {
-                return Err(bad(format!(
+                return Err(format!(
                     "fault names arm `{a}`, which the setup does not have"
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Reads the robot description the setup names (its `urdf`, relative to the setup file at
+    /// `path`) and checks that every arm's `flange_link` is a link of it with a chain of
+    /// [`sous_api::ARM_JOINTS`] movable joints from the root, and that `q0` is within the joint
+    /// limits: what `sous validate` checks of the robot without starting the simulation.
+    pub fn check_robot(&self, path: &Path) -> Result<(), SimError> {
+        let dir = path.parent().unwrap_or(Path::new("."));
+        let urdf = Path::new(&self.urdf);
+        let urdf = if urdf.is_absolute() {
+            urdf.to_path_buf()
+        } else {
+            dir.join(urdf)
+        };
+        let model = sous_kinematics::RobotModel::from_urdf_file(&urdf).map_err(|e| match e {
+            // A file that cannot be read is named with the field that names it.
+            sous_kinematics::KinError::Io { .. } => SimError::Invalid {
+                path: path.to_path_buf(),
+                message: format!("urdf: {e}"),
+            },
+            e => SimError::Kinematics(e),
+        })?;
+        let root = model.root().unwrap_or_default().to_string();
+        for (i, a) in self.arms.iter().enumerate() {
+            let bad = |message: String| SimError::Invalid {
+                path: path.to_path_buf(),
+                message: format!("arms[{i}] (`{}`).flange_link: {message}", a.name),
+            };
+            let chain = model
+                .chain(&root, &a.flange_link)
+                .map_err(|e| bad(e.to_string()))?;
+            if chain.dof() != sous_api::ARM_JOINTS {
+                return Err(bad(format!(
+                    "the chain from `{root}` to `{}` in {} has {} movable joints; an arm has {}",
+                    a.flange_link,
+                    urdf.display(),
+                    chain.dof(),
+                    sous_api::ARM_JOINTS
                 )));
+            }
+            for (j, (q, joint)) in a.q0.iter().zip(chain.joints()).enumerate() {
+                let l = joint.limits;
+                if *q < l.lower || *q > l.upper {
+                    return Err(SimError::Invalid {
+                        path: path.to_path_buf(),
+                        message: format!(
+                            "arms[{i}] (`{}`).q0[{j}] = {q} rad is outside the limits {}..={} of joint `{}`",
+                            a.name, l.lower, l.upper, joint.name
+                        ),
+                    });
+                }
             }
         }
         Ok(())
@@ -536,4 +906,152 @@ impl SimSetup {
     pub fn tong_arm(&self) -> Option<usize> {
         self.arms.iter().position(|a| a.tool == ToolKind::Tongs)
     }
+}
+
+/// The documented physical range of every number of a setup file (`docs/inputs.md` gives the
+/// reasons). Pairs are `(min, max)`, inclusive.
+pub mod limits {
+    /// Control rate (Hz): a slow industrial loop to ten times the Panda's 1 kHz.
+    pub const CONTROL_RATE: (f64, f64) = (100.0, 10_000.0);
+    /// Physics sub-steps per control period.
+    pub const MAX_SUBSTEPS: usize = 100;
+    /// Audio sample rate (Hz): telephone to studio rates.
+    pub const AUDIO_RATE: (f64, f64) = (8_000.0, 192_000.0);
+    /// Arms of one setup.
+    pub const MAX_ARMS: usize = 8;
+    /// Contact microphones of one setup.
+    pub const MAX_MICS: usize = 16;
+    /// Injected faults of one setup.
+    pub const MAX_FAULTS: usize = 1000;
+    /// Length of a name (arm, microphone, link), bytes.
+    pub const MAX_NAME: usize = 64;
+    /// Largest world coordinate (m): a room around the robot.
+    pub const MAX_POSITION: f64 = 10.0;
+    /// Largest tool offset from the flange along an axis (m).
+    pub const MAX_TOOL_OFFSET: f64 = 1.0;
+    /// Largest angle of a pose or of q0 (rad): one turn each way.
+    pub const MAX_ANGLE: f64 = std::f64::consts::TAU;
+    /// Effective translational mass of a tool (kg).
+    pub const CARTESIAN_MASS: (f64, f64) = (0.1, 50.0);
+    /// Effective rotational inertia of a tool (kg·m²).
+    pub const INERTIA: (f64, f64) = (1e-4, 10.0);
+    /// Knife edge length (m): a paring knife to a long slicer.
+    pub const EDGE_LENGTH: (f64, f64) = (0.02, 0.5);
+    /// Knife blade height (m).
+    pub const BLADE_HEIGHT: (f64, f64) = (0.005, 0.2);
+    /// Knife spine thickness (m).
+    pub const SPINE: (f64, f64) = (0.0002, 0.01);
+    /// Blade sharpness index (dimensionless; kitchen knives 0.8–1.2, a dull blade about 5).
+    pub const BSI: (f64, f64) = (0.1, 10.0);
+    /// A damping ratio ζ of a mode or contact (underdamped, exclusive of 0 and 1 in practice).
+    pub const ZETA: (f64, f64) = (1e-5, 0.99);
+    /// Largest tong opening (m).
+    pub const TONG_WIDTH: (f64, f64) = (0.005, 0.3);
+    /// Tong opening speed (m/s).
+    pub const TONG_SPEED: (f64, f64) = (0.001, 1.0);
+    /// Board length, width and thickness (m).
+    pub const BOARD_SIZE: [(f64, f64); 3] = [(0.05, 2.0), (0.05, 2.0), (0.002, 0.2)];
+    /// Board contact stiffness (N/m).
+    pub const BOARD_STIFFNESS: (f64, f64) = (1e3, 1e9);
+    /// Board contact damping ratio.
+    pub const BOARD_DAMPING: (f64, f64) = (0.0, 2.0);
+    /// A friction coefficient.
+    pub const FRICTION: (f64, f64) = (0.0, 2.0);
+    /// A relative gain (mode amplitude, roughness).
+    pub const GAIN: (f64, f64) = (0.0, 10.0);
+    /// Lowest mode frequency (Hz).
+    pub const MODE_HZ_MIN: f64 = 1.0;
+    /// Microphone preamp gain (dB).
+    pub const MIC_GAIN_DB: (f64, f64) = (-60.0, 60.0);
+    /// Microphone high-pass corner (Hz).
+    pub const HIGHPASS_HZ: (f64, f64) = (0.1, 1000.0);
+    /// Lowest piezo resonance (Hz).
+    pub const RESONANCE_HZ_MIN: f64 = 100.0;
+    /// Microphone noise floor (dBFS).
+    pub const NOISE_FLOOR_DBFS: (f64, f64) = (-160.0, 0.0);
+    /// Per-episode gain spread (dB).
+    pub const GAIN_SPREAD_DB: (f64, f64) = (0.0, 20.0);
+    /// Lowest wrench-estimate rate (Hz); the highest is the control rate.
+    pub const WRENCH_RATE_MIN: f64 = 1.0;
+    /// Lowest low-pass corner of the wrench estimate (Hz); the highest is half the control rate.
+    pub const CUTOFF_HZ_MIN: f64 = 0.1;
+    /// Largest static force bias (N).
+    pub const BIAS_FORCE: f64 = 100.0;
+    /// Largest static torque bias (Nm).
+    pub const BIAS_TORQUE: f64 = 20.0;
+    /// Largest white force noise at rest (N).
+    pub const NOISE_REST: f64 = 10.0;
+    /// Largest speed-dependent noise (N·s/m).
+    pub const NOISE_PER_SPEED: f64 = 100.0;
+    /// Largest unmodelled payload (kg), the Panda's 3 kg payload with margin.
+    pub const PAYLOAD_ERROR: f64 = 10.0;
+    /// Largest joint-friction residual at the tool (N).
+    pub const FRICTION_RESIDUAL: f64 = 50.0;
+    /// Largest bias drift (N/√s).
+    pub const DRIFT: f64 = 10.0;
+    /// Smallest contact threshold (N or Nm).
+    pub const CONTACT_MIN: f64 = 0.01;
+    /// Largest force contact threshold (N).
+    pub const CONTACT_FORCE: f64 = 1000.0;
+    /// Largest torque contact threshold (Nm).
+    pub const CONTACT_TORQUE: f64 = 200.0;
+    /// Ego-noise amplitude (full scale).
+    pub const EGO_AMPLITUDE: (f64, f64) = (0.0, 1.0);
+    /// Largest ego-noise fundamental per joint speed (Hz·s/rad).
+    pub const EGO_HZ_PER_RAD_S: f64 = 10_000.0;
+    /// Latest fault time (s): one day.
+    pub const MAX_TIME: f64 = 86_400.0;
+    /// Shortest fault duration (s).
+    pub const MIN_DURATION: f64 = 1e-6;
+    /// Largest spike force per axis (N).
+    pub const SPIKE_FORCE: f64 = 10_000.0;
+}
+
+/// A non-empty name of at most `max` bytes.
+fn name(field: &str, v: &str, max: usize) -> Result<(), String> {
+    if v.trim().is_empty() || v.len() > max {
+        return Err(format!(
+            "{field} must be a non-empty name of at most {max} bytes, got {v:?}"
+        ));
+    }
+    Ok(())
+}
+
+/// A food's class name, which becomes a file name: `[a-z0-9_]`, 1 to 64 bytes (see
+/// [`sous_food::class_name`]).
+pub fn food_name(field: &str, v: &str) -> Result<(), String> {
+    sous_food::class_name(field, v)
+}
+
+fn position(field: &str, v: &[f64; 3]) -> Result<(), String> {
+    for (i, x) in v.iter().enumerate() {
+        sous_api::input::check_range(
+            &format!("{field}[{i}]"),
+            *x,
+            -limits::MAX_POSITION,
+            limits::MAX_POSITION,
+            "m",
+        )?;
+    }
+    Ok(())
+}
+
+fn position2(field: &str, v: &[f64; 2]) -> Result<(), String> {
+    position(field, &[v[0], v[1], 0.0])
+}
+
+fn pose(field: &str, p: &Pose, max: f64) -> Result<(), String> {
+    for (i, x) in p.xyz.iter().enumerate() {
+        sous_api::input::check_range(&format!("{field}.xyz[{i}]"), *x, -max, max, "m")?;
+    }
+    for (i, a) in p.rpy.iter().enumerate() {
+        sous_api::input::check_range(
+            &format!("{field}.rpy[{i}]"),
+            *a,
+            -limits::MAX_ANGLE,
+            limits::MAX_ANGLE,
+            "rad",
+        )?;
+    }
+    Ok(())
 }

@@ -302,3 +302,129 @@ fn setup_errors_are_located() {
     let e = food.err().map(|e| e.to_string()).unwrap_or_default();
     assert!(e.contains("did you mean `cucumber"), "{e}");
 }
+
+/// Every rate, count and size of a setup file is bounded to its documented range (RON's `NaN` and
+/// `inf` literals included), and the message names the file and the field; the robot description
+/// it names must be a tree with arms of seven joints.
+#[test]
+fn hostile_setup_values_are_refused_naming_the_field() {
+    let text = std::fs::read_to_string(setup_path()).expect("setup");
+    let mic = "Mic(name: \"tong\", mount: Tong, gain_db: 0.0, highpass_hz: 40.0, resonance_hz: 4500.0, noise_floor_dbfs: -66.0),";
+    let many_mics: String = (0..17)
+        .map(|i| mic.replace("\"tong\"", &format!("\"m{i}\"")))
+        .collect();
+    let cases: Vec<(&str, String, &str)> = vec![
+        (
+            "audio_rate: 44100.0,",
+            "audio_rate: 1e10,".into(),
+            "audio_rate",
+        ),
+        (
+            "control_rate: 1000.0,",
+            "control_rate: 0.001,".into(),
+            "control_rate",
+        ),
+        (
+            "control_rate: 1000.0,",
+            "control_rate: NaN,".into(),
+            "control_rate",
+        ),
+        ("substeps: 10,", "substeps: 100000,".into(), "substeps"),
+        (
+            "contact_thresholds: (20.0, 20.0, 20.0, 25.0, 25.0, 25.0),",
+            "contact_thresholds: (NaN, 20.0, 20.0, 25.0, 25.0, 25.0),".into(),
+            "wrench.contact_thresholds[0]",
+        ),
+        (
+            "payload_error: (0.1, 0.5),",
+            "payload_error: (0.1, NaN),".into(),
+            "wrench.payload_error[1]",
+        ),
+        ("rate: 100.0,", "rate: inf,".into(), "wrench.rate"),
+        (
+            "base: Pose(xyz: (0.55, -0.55, 0.0)",
+            "base: Pose(xyz: (NaN, -0.55, 0.0)".into(),
+            "arms[0] (`knife`).base.xyz[0]",
+        ),
+        (
+            "cartesian_mass: 1.5,",
+            "cartesian_mass: 1e9,".into(),
+            "cartesian_mass",
+        ),
+        (
+            "size: (0.35, 0.25, 0.02),",
+            "size: (0.35, 0.25, 1e-9),".into(),
+            "board.size[2]",
+        ),
+        (
+            "Mode(hz: 255.0,",
+            "Mode(hz: NaN,".into(),
+            "knife.modes[0].hz",
+        ),
+        (
+            "gain_spread_db: 3.0,",
+            "gain_spread_db: -inf,".into(),
+            "gain_spread_db",
+        ),
+        (
+            "faults: [],",
+            "faults: [WrenchStall(arm: \"knife\", start: NaN, duration: None)],".into(),
+            "faults[0].start",
+        ),
+        (
+            "faults: [],",
+            "faults: [MicDropout(mic: \"tong\", start: 1.0, duration: Some(inf))],".into(),
+            "faults[0].duration",
+        ),
+        (
+            "idle_hz: 95.0,",
+            "idle_hz: 1e30,".into(),
+            "ego_noise.idle_hz",
+        ),
+        (
+            "food: Some(\"cucumber\"),",
+            "food: Some(\"../x\"),".into(),
+            "food must be a food name",
+        ),
+        (mic, many_mics, "20 microphones; at most 16"),
+    ];
+    for (from, to, says) in &cases {
+        assert!(text.contains(from), "sim.ron holds `{from}`");
+        let bad = text.replacen(from, to, 1);
+        match SimSetup::from_str(&bad, std::path::Path::new("sim.ron")) {
+            Err(e @ SimError::Invalid { .. }) => {
+                let shown = e.to_string();
+                assert!(
+                    shown.starts_with("sim.ron: ") && shown.contains(says),
+                    "{to}: {shown}"
+                );
+            }
+            other => panic!("{to}: {other:?}"),
+        }
+    }
+    // The robot description: a joint that is its own parent, and a flange that is not a link.
+    let dir = std::env::temp_dir().join(format!("sous-sim-hostile-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("scratch");
+    let urdf = std::fs::read_to_string(setup_path().with_file_name("panda.urdf")).expect("urdf");
+    let own_parent = urdf.replacen(
+        "<child link=\"panda_link2\"/>",
+        "<child link=\"panda_link1\"/>",
+        1,
+    );
+    assert_ne!(own_parent, urdf);
+    std::fs::write(dir.join("panda.urdf"), own_parent).expect("write");
+    let setup_file = dir.join("sim.ron");
+    let setup = SimSetup::from_str(&text, &setup_file).expect("the shipped setup");
+    let e = setup.check_robot(&setup_file).expect_err("cycle");
+    assert!(e.to_string().contains("both parent and child"), "{e}");
+    std::fs::write(dir.join("panda.urdf"), &urdf).expect("write");
+    assert!(setup.check_robot(&setup_file).is_ok());
+    let flange = text.replacen(
+        "flange_link: \"panda_link8\"",
+        "flange_link: \"panda_link3\"",
+        1,
+    );
+    let setup = SimSetup::from_str(&flange, &setup_file).expect("parses");
+    let e = setup.check_robot(&setup_file).expect_err("3 joints");
+    assert!(e.to_string().contains("has 3 movable joints"), "{e}");
+}

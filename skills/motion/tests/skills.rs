@@ -103,10 +103,7 @@ fn run(root: &str, walls: &[Wall], flags: bool, max_time: f64) -> Run {
         rig,
         built,
         paths,
-        RunOptions {
-            max_time,
-            ..Default::default()
-        },
+        RunOptions::new(max_time, sous_api::SafetyLimits::reference()),
     )
     .unwrap();
     let mut cycles = Vec::new();

@@ -39,9 +39,10 @@ impl Basis {
     /// to `e^−0.5`, widths `h_i = 0.5 / (0.65 (c_{i+1} − c_i)²)`, the last width equal to the previous one,
     /// and `eps = 1e−8`.
     pub fn kroemer(k: usize) -> Result<Self, Error> {
-        if k < 2 {
+        let (min, max) = crate::dmp::limits::GAUSSIANS;
+        if !(min..=max).contains(&k) {
             return Err(Error::Invalid(format!(
-                "a basis needs at least 2 Gaussians, got {k}"
+                "a basis needs {min} to {max} Gaussians, got {k}"
             )));
         }
         let centers: Vec<f64> = (0..k)
@@ -101,9 +102,12 @@ impl Basis {
     /// Checks that the basis is usable: at least two Gaussians, matching lengths, finite values,
     /// positive widths and a non-negative `eps`.
     pub fn validate(&self) -> Result<(), Error> {
-        if self.centers.len() < 2 {
+        use crate::dmp::limits::{GAUSSIANS, MAX_EPS, MAX_WIDTH};
+        if !(GAUSSIANS.0..=GAUSSIANS.1).contains(&self.centers.len()) {
             return Err(Error::Invalid(format!(
-                "basis: needs at least 2 Gaussians, found {}",
+                "basis: needs {} to {} Gaussians, found {}",
+                GAUSSIANS.0,
+                GAUSSIANS.1,
                 self.centers.len()
             )));
         }
@@ -114,17 +118,27 @@ impl Basis {
                 self.widths.len()
             )));
         }
-        if let Some(c) = self.centers.iter().find(|c| !c.is_finite()) {
-            return Err(Error::Invalid(format!("basis: center {c} is not finite")));
-        }
-        if let Some(h) = self.widths.iter().find(|h| !(h.is_finite() && **h > 0.0)) {
+        if let Some(c) = self
+            .centers
+            .iter()
+            .find(|c| !(c.is_finite() && (0.0..=1.0).contains(*c)))
+        {
             return Err(Error::Invalid(format!(
-                "basis: width {h} is not a positive number"
+                "basis: center {c} is not a phase within 0..=1"
             )));
         }
-        if !(self.eps.is_finite() && self.eps >= 0.0) {
+        if let Some(h) = self
+            .widths
+            .iter()
+            .find(|h| !(h.is_finite() && **h > 0.0 && **h <= MAX_WIDTH))
+        {
             return Err(Error::Invalid(format!(
-                "basis: eps {} must be a non-negative number",
+                "basis: width {h} is not a positive number of at most {MAX_WIDTH}"
+            )));
+        }
+        if !(self.eps.is_finite() && self.eps >= 0.0 && self.eps <= MAX_EPS) {
+            return Err(Error::Invalid(format!(
+                "basis: eps {} must be a number within 0..={MAX_EPS}",
                 self.eps
             )));
         }

@@ -2,8 +2,9 @@
 //!
 //! Reading is strict, because a demonstration that is silently misread produces a DMP that moves the
 //! knife wrongly: the header must be exactly `t,x,y,z` (spaces around names are allowed), every line has
-//! four finite numbers, `t` increases strictly, and there are at least [`MIN_SAMPLES`] samples. Blank lines
-//! are skipped. Every refusal names the file and line.
+//! four finite numbers (positions within 10 m), `t` increases strictly over 0.05 to 60 s, and there are
+//! [`MIN_SAMPLES`] to [`MAX_SAMPLES`] samples. Blank lines are skipped. Every refusal names the file
+//! and line.
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -16,6 +17,9 @@ pub const COLUMNS: [&str; 4] = ["t", "x", "y", "z"];
 /// The fewest samples a demonstration may have: enough for second differences and for the regression
 /// to see a stroke rather than a point.
 pub const MIN_SAMPLES: usize = 10;
+
+/// The most samples a demonstration may have: 100 s at 1 kHz (the fit's cost grows with them).
+pub const MAX_SAMPLES: usize = 100_000;
 
 /// A Cartesian trajectory of the knife: times and positions, as columns.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -146,6 +150,15 @@ impl Trajectory {
                         format!("column {name}: `{field}` is not a finite number"),
                     ));
                 }
+                let max = crate::dmp::limits::MAX_START;
+                if name != "t" && value.abs() > max {
+                    return Err(err(
+                        line,
+                        format!(
+                            "column {name}: {value} m is farther than {max} m from the knife frame's origin"
+                        ),
+                    ));
+                }
                 *slot = value;
             }
             if let Some(&prev) = traj.t.last()
@@ -159,7 +172,26 @@ impl Trajectory {
                     ),
                 ));
             }
+            if traj.len() >= MAX_SAMPLES {
+                return Err(err(
+                    line,
+                    format!("more than {MAX_SAMPLES} samples; a demonstration is one stroke"),
+                ));
+            }
             traj.push(v[0], v[1], v[2], v[3]);
+        }
+        let (lo, hi) = crate::dmp::limits::DURATION;
+        if let (Some(first), Some(last)) = (traj.t.first(), traj.t.last())
+            && traj.len() >= MIN_SAMPLES
+            && !(last - first >= lo && last - first <= hi)
+        {
+            return Err(err(
+                last_line,
+                format!(
+                    "the demonstration lasts {} s; a stroke lasts {lo} to {hi} s",
+                    last - first
+                ),
+            ));
         }
         if traj.len() < MIN_SAMPLES {
             return Err(err(
@@ -175,7 +207,7 @@ impl Trajectory {
 
     /// Reads a CSV file.
     pub fn read_csv(path: &Path) -> Result<Self, Error> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let text = sous_api::input::read_text(path).map_err(|e| Error::io(path, e))?;
         Self::from_csv_str(&text, &path.display().to_string())
     }
 

@@ -24,6 +24,33 @@ pub const DEFAULT_BETA: f64 = 6.25;
 /// The version of the DMP file format written by this crate.
 pub const FORMAT_VERSION: u32 = 1;
 
+/// The documented range of every number of a DMP file and of a rollout (`docs/inputs.md` gives the
+/// reasons), as `(min, max)`, inclusive.
+pub mod limits {
+    /// Spring constant α and damper constant β (the authors use 25 and 6.25).
+    pub const GAIN: (f64, f64) = (1e-3, 1000.0);
+    /// Phase rate τ (1/s): strokes of 0.05 s to 60 s (`0.5 / τ`).
+    pub const TAU: (f64, f64) = (0.5 / 60.0, 10.0);
+    /// Stroke duration (s), the same range as τ.
+    pub const DURATION: (f64, f64) = (0.05, 60.0);
+    /// Gaussians of a basis: enough for any stroke shape; the fit's cost grows with their square.
+    pub const GAUSSIANS: (usize, usize) = (2, 100);
+    /// Largest width `h` of a Gaussian.
+    pub const MAX_WIDTH: f64 = 1e9;
+    /// Largest normalisation regulariser `eps`.
+    pub const MAX_EPS: f64 = 1.0;
+    /// Largest weight magnitude (the shipped stroke's are below 0.1).
+    pub const MAX_WEIGHT: f64 = 1e6;
+    /// Largest feature magnitude |φ1| (cm): half a 20 cm knife edge; negative mirrors the stroke.
+    pub const PHI_CM: f64 = 10.0;
+    /// Largest start coordinate (m, knife frame).
+    pub const MAX_START: f64 = 10.0;
+    /// Integration step (s): 100 kHz to 10 Hz.
+    pub const DT: (f64, f64) = (1e-5, 0.1);
+    /// Most samples a rollout produces (32 MB of trajectory; 2000 s at 1 kHz).
+    pub const MAX_ROLLOUT_SAMPLES: u64 = 2_000_000;
+}
+
 /// Spring, damper and time constants of a DMP.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Dynamics {
@@ -108,9 +135,13 @@ impl AxisDmp {
                     basis_len - 1
                 )));
             }
-            if let Some(w) = row.iter().find(|w| !w.is_finite()) {
+            if let Some(w) = row
+                .iter()
+                .find(|w| !(w.is_finite() && w.abs() <= limits::MAX_WEIGHT))
+            {
                 return Err(Error::Invalid(format!(
-                    "{name}: weight row {j} holds a non-finite weight ({w})"
+                    "{name}: weight row {j} holds a weight ({w}) that is not a finite number within ±{}",
+                    limits::MAX_WEIGHT
                 )));
             }
         }
@@ -134,12 +165,15 @@ pub struct Phi {
 }
 
 impl Phi {
-    /// Refuses NaN and infinite features.
+    /// Refuses NaN and infinite features, and features beyond ±[`limits::PHI_CM`].
     pub fn validate(&self) -> Result<(), Error> {
-        if !(self.x.is_finite() && self.z.is_finite()) {
+        let ok = |v: f64| v.is_finite() && v.abs() <= limits::PHI_CM;
+        if !(ok(self.x) && ok(self.z)) {
             return Err(Error::Invalid(format!(
-                "phi must be finite, got phi_x = {}, phi_z = {}",
-                self.x, self.z
+                "phi must be finite and within ±{} cm, got phi_x = {}, phi_z = {}",
+                limits::PHI_CM,
+                self.x,
+                self.z
             )));
         }
         Ok(())
@@ -214,14 +248,14 @@ impl SliceDmp {
                 self.format
             )));
         }
-        for (name, v) in [
-            ("alpha", self.alpha),
-            ("beta", self.beta),
-            ("tau", self.tau),
+        for (name, v, (lo, hi)) in [
+            ("alpha", self.alpha, limits::GAIN),
+            ("beta", self.beta, limits::GAIN),
+            ("tau", self.tau, limits::TAU),
         ] {
-            if !(v.is_finite() && v > 0.0) {
+            if !(v.is_finite() && v >= lo && v <= hi) {
                 return Err(Error::Invalid(format!(
-                    "{name} must be a positive number, got {v}"
+                    "{name} must be a finite number within {lo}..={hi}, got {v}"
                 )));
             }
         }
@@ -229,9 +263,24 @@ impl SliceDmp {
         self.x.validate("x", 2, self.basis.len())?;
         self.z.validate("z", 2, self.basis.len())?;
         self.phi.validate()?;
-        if self.start.iter().any(|v| !v.is_finite()) {
+        if let Some(f) = &self.fit
+            && !(f.lambda.is_finite()
+                && f.lambda >= 0.0
+                && f.rmse_x.is_finite()
+                && f.rmse_z.is_finite())
+        {
+            return Err(Error::Invalid(
+                "fit: lambda, rmse_x and rmse_z must be finite numbers".into(),
+            ));
+        }
+        if self
+            .start
+            .iter()
+            .any(|v| !(v.is_finite() && v.abs() <= limits::MAX_START))
+        {
             return Err(Error::Invalid(format!(
-                "start must be finite, got {:?}",
+                "start must be finite and within ±{} m, got {:?}",
+                limits::MAX_START,
                 self.start
             )));
         }

@@ -26,7 +26,7 @@ impl SliceDmp {
 
     /// Reads and validates a DMP file.
     pub fn load(path: &Path) -> Result<Self, Error> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let text = sous_api::input::read_text(path).map_err(|e| Error::io(path, e))?;
         Self::from_ron_str(&text, &path.display().to_string())
     }
 

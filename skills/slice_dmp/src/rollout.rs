@@ -122,14 +122,15 @@ pub struct StrokeChain {
 impl StrokeChain {
     /// A chain of strokes of `dmp` at features `phi`, stepped every `dt` seconds.
     ///
-    /// Refuses an invalid DMP, non-finite features, or a `dt` that is not positive or is so large that
-    /// the explicit phase update would overshoot (`τ·dt ≥ 1`).
+    /// Refuses an invalid DMP, non-finite features, or a `dt` outside [`limits::DT`](crate::dmp::limits::DT)
+    /// or so large that the explicit phase update would overshoot (`τ·dt ≥ 1`).
     pub fn new(dmp: SliceDmp, phi: Phi, dt: f64) -> Result<Self, Error> {
         dmp.validate()?;
         phi.validate()?;
-        if !(dt.is_finite() && dt > 0.0 && dmp.tau * dt < 1.0) {
+        let (lo, hi) = crate::dmp::limits::DT;
+        if !(dt.is_finite() && dt >= lo && dt <= hi && dmp.tau * dt < 1.0) {
             return Err(Error::Invalid(format!(
-                "dt must be positive and below 1/tau = {:.3} s, got {dt}",
+                "dt must be within {lo}..={hi} s and below 1/tau = {:.3} s, got {dt}",
                 1.0 / dmp.tau
             )));
         }
@@ -266,7 +267,19 @@ pub fn rollout(dmp: &SliceDmp, phi: Phi, dt: f64, strokes: u32) -> Result<Trajec
         return Err(Error::Invalid("strokes must be at least 1".into()));
     }
     let mut chain = StrokeChain::new(dmp.clone(), phi, dt)?.with_max_strokes(strokes);
-    let n = chain.steps_per_stroke() as usize * strokes as usize + 1;
+    // Bound the samples before allocating them.
+    let max = crate::dmp::limits::MAX_ROLLOUT_SAMPLES;
+    let n = chain
+        .steps_per_stroke()
+        .checked_mul(u64::from(strokes))
+        .and_then(|n| n.checked_add(1))
+        .filter(|&n| n <= max)
+        .ok_or_else(|| {
+            Error::Invalid(format!(
+                "{strokes} stroke(s) of {} steps of {dt} s would be more than {max} samples",
+                chain.steps_per_stroke()
+            ))
+        })? as usize;
     let [x0, y0, z0] = dmp.start;
     let mut traj = Trajectory::with_capacity(n);
     traj.push(0.0, x0, y0, z0);

@@ -166,7 +166,7 @@ fn bad_dmp_files_are_refused_with_location() {
     dmp.tau = 0.0;
     let e = SliceDmp::from_ron_str(&ron_of(&dmp), "s.dmp.ron").expect_err("tau");
     assert!(
-        e.to_string().contains("tau must be a positive number"),
+        e.to_string().contains("tau must be a finite number within"),
         "{e}"
     );
 
@@ -179,4 +179,60 @@ fn bad_dmp_files_are_refused_with_location() {
 /// Serialises without validation, to build files that a loader must refuse.
 fn ron_of(dmp: &SliceDmp) -> String {
     ron::ser::to_string(dmp).expect("serialises")
+}
+
+/// Every number of a DMP file is finite and in its documented range (RON's `NaN` and `inf` too),
+/// and a rollout refuses a step or a stroke count that would allocate without bound, before
+/// allocating.
+#[test]
+fn hostile_dmp_values_and_rollouts_are_refused() {
+    let text = small_dmp().to_ron_string().expect("writes");
+    let tau_line = text
+        .lines()
+        .find(|l| l.trim_start().starts_with("tau:"))
+        .expect("tau line")
+        .to_string();
+    for (from, to, says) in [
+        (tau_line.as_str(), "    tau: 1e-300,", "tau must be"),
+        (tau_line.as_str(), "    tau: NaN,", "tau must be"),
+        ("alpha: 25.0,", "alpha: inf,", "alpha must be"),
+        ("eps: 1e-8,", "eps: 1e300,", "eps"),
+    ] {
+        assert!(text.contains(from), "{from}");
+        let e = SliceDmp::from_ron_str(&text.replacen(from, to, 1), "s.dmp.ron").expect_err(to);
+        assert!(
+            matches!(e, Error::InvalidFile { .. }) && e.to_string().contains(says),
+            "{to}: {e}"
+        );
+    }
+    let mut dmp = small_dmp();
+    dmp.phi.x = 1e300;
+    let e = SliceDmp::from_ron_str(&ron_of(&dmp), "s.dmp.ron").expect_err("phi");
+    assert!(
+        e.to_string().contains("phi must be finite and within"),
+        "{e}"
+    );
+    let mut dmp = small_dmp();
+    dmp.z.weights[0][0] = f64::INFINITY;
+    assert!(SliceDmp::from_ron_str(&ron_of(&dmp), "s.dmp.ron").is_err());
+    let mut dmp = small_dmp();
+    dmp.basis.centers = vec![0.5; 1000];
+    dmp.basis.widths = vec![1.0; 1000];
+    let e = SliceDmp::from_ron_str(&ron_of(&dmp), "s.dmp.ron").expect_err("gaussians");
+    assert!(e.to_string().contains("needs 2 to 100 Gaussians"), "{e}");
+
+    let dmp = small_dmp();
+    let phi = dmp.phi;
+    for (dt, strokes, says) in [
+        (1e-300, 2, "dt must be within"),
+        (f64::NAN, 1, "dt must be within"),
+        (1e-5, u32::MAX, "would be more than"),
+    ] {
+        let e = sous_slice_dmp::rollout(&dmp, phi, dt, strokes).expect_err("refused");
+        assert!(
+            e.to_string().contains(says),
+            "dt {dt}, {strokes} strokes: {e}"
+        );
+    }
+    assert!(sous_slice_dmp::Basis::kroemer(1_000_000).is_err());
 }

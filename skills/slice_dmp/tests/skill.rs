@@ -16,6 +16,7 @@ fn backend() -> BackendInfo {
         name: name.into(),
         base: Isometry3::identity(),
         tool: name.into(),
+        joints: Vec::new(),
     };
     BackendInfo {
         name: "test".into(),

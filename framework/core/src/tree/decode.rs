@@ -52,7 +52,11 @@ pub fn decode_tree_file(file: &Arc<Path>, node: &Node, diags: &mut Diagnostics) 
     let Some(fields) = tree_fields(file, node, diags) else {
         return out;
     };
-    let mut d = Decoder { file, diags };
+    let mut d = Decoder {
+        file,
+        diags,
+        nodes: 0,
+    };
     let mut seen: Vec<&str> = Vec::new();
     for field in fields {
         let Field::Named(name, value) = field else {
@@ -108,7 +112,11 @@ pub(super) fn decode_tree_header(
     let Some(fields) = tree_fields(file, node, diags) else {
         return out;
     };
-    let mut d = Decoder { file, diags };
+    let mut d = Decoder {
+        file,
+        diags,
+        nodes: 0,
+    };
     let (mut requires, mut include) = (false, false);
     for field in fields {
         let Field::Named(name, value) = field else {
@@ -157,6 +165,8 @@ fn tree_fields<'n>(
 pub(super) struct Decoder<'a> {
     pub(super) file: &'a Arc<Path>,
     pub(super) diags: &'a mut Diagnostics,
+    /// Tree nodes decoded so far in this file (at most [`MAX_NODES`](super::load::MAX_NODES)).
+    pub(super) nodes: usize,
 }
 
 impl Decoder<'_> {

@@ -3,6 +3,7 @@
 
 use super::decode::Decoder;
 use super::format::{CompareOp, ControlOp, LeafKind, NodeAst, ParallelPolicy, TreeNode};
+use super::load::MAX_NODES;
 use super::nodes::{NODE_NAMES, NodeDef, NodeTag, node_def};
 use crate::diag::did_you_mean;
 use crate::ron_ast::{Field, Name, Node, Ron, Span};
@@ -11,6 +12,19 @@ impl Decoder<'_> {
     /// Decodes one tree node.
     pub(super) fn node(&mut self, node: &Node) -> Option<TreeNode> {
         let span = node.span;
+        // A file of millions of nodes is refused here, before each is checked (and named in an
+        // error with a hint) one by one.
+        self.nodes += 1;
+        if self.nodes > MAX_NODES {
+            if self.nodes == MAX_NODES + 1 {
+                self.diags.error(
+                    self.file,
+                    span,
+                    format!("the file has more than {MAX_NODES} tree nodes"),
+                );
+            }
+            return None;
+        }
         let ast = match &node.value {
             Ron::Tuple {
                 name: Some(n),
@@ -185,6 +199,11 @@ impl Decoder<'_> {
     }
 
     fn unknown_node(&mut self, name: &str, span: Span) {
+        if self.diags.is_full() {
+            self.diags
+                .error(self.file, span, format!("unknown node `{name}`"));
+            return;
+        }
         self.diags.error_help(
             self.file,
             span,

@@ -3,7 +3,7 @@
 //! `Wait`; leaves are in `leaf.rs`, subtrees in `subtree.rs`, monitors and sensors in `attached.rs`.
 
 use super::format::{ControlOp, DecoratorOp, NodeAst, SubtreeDef, TreeNode};
-use super::load::{LeafPlan, MAX_DEPTH, MAX_NODES, PlanKind, PlanNode};
+use super::load::{LeafPlan, MAX_DEPTH, MAX_NODES, MAX_SECONDS, PlanKind, PlanNode};
 use super::nodes::NodeTag;
 use super::params::{Scope, coerce, resolve};
 use crate::diag::Diagnostics;
@@ -174,7 +174,7 @@ impl Expander<'_> {
                     what,
                     ParamType::Number {
                         min: Some(0.0),
-                        max: None,
+                        max: Some(MAX_SECONDS),
                     },
                 )?;
                 if secs <= 0.0 {
@@ -230,7 +230,10 @@ impl Expander<'_> {
             Some((seconds, v)),
             def.name,
             def.arg(0),
-            ParamType::non_negative(),
+            ParamType::Number {
+                min: Some(0.0),
+                max: Some(MAX_SECONDS),
+            },
         )?;
         let label = format!("{}({secs}s)", def.name);
         Some(self.node(PlanKind::Wait(secs), label, at.file, span))

@@ -3,6 +3,7 @@
 
 use super::decode::decode_tree_header;
 use super::format::{MONITORS, SENSORS, SubtreeDef, TreeFile, TreeHeader, decode_tree_file};
+use super::load::{MAX_FILES, MAX_INCLUDE_DEPTH, MAX_REQUIRES};
 use super::requires::Required;
 use crate::diag::{Diagnostic, Diagnostics};
 use crate::ron_ast::{self, Node, Span};
@@ -63,7 +64,7 @@ impl Files {
         from: Option<(&Arc<Path>, Span)>,
         diags: &mut Diagnostics,
     ) -> Option<T> {
-        let text = match std::fs::read_to_string(file) {
+        let text = match sous_api::input::read_text(file) {
             Ok(t) => t,
             Err(err) => {
                 match from {
@@ -133,6 +134,16 @@ impl Files {
             if self.seen.iter().any(|p| same_file(p, &path)) {
                 continue;
             }
+            if stack.len() >= MAX_INCLUDE_DEPTH || self.seen.len() >= MAX_FILES {
+                diags.error(
+                    file,
+                    *span,
+                    format!(
+                        "`{inc}` is one include too many: a tree reads at most {MAX_FILES} files, included at most {MAX_INCLUDE_DEPTH} deep"
+                    ),
+                );
+                continue;
+            }
             let Some(included) = self.read::<T>(&path, Some((file, *span)), diags) else {
                 continue;
             };
@@ -187,6 +198,16 @@ pub(super) fn collect(
             refuse_more_than_subtrees(tree, &from, diags);
         }
         for (id, span) in &tree.requires {
+            if out.required.len() >= MAX_REQUIRES {
+                diags.error(
+                    file,
+                    *span,
+                    format!(
+                        "a tree and its includes may name at most {MAX_REQUIRES} required packages"
+                    ),
+                );
+                break;
+            }
             out.required.push(Required {
                 id: id.clone(),
                 file: file.clone(),

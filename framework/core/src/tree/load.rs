@@ -29,6 +29,24 @@ pub use super::loops::can_take_time;
 pub const MAX_DEPTH: usize = 256;
 /// Most nodes accepted in one tree (after subtrees are inlined).
 pub const MAX_NODES: usize = 100_000;
+/// Longest `Wait` or `Timeout` (s): one day; a run is bounded by its own time limit anyway.
+pub const MAX_SECONDS: f64 = 86_400.0;
+/// Deepest chain of includes (a tree that includes a file that includes …).
+pub const MAX_INCLUDE_DEPTH: usize = 32;
+/// Most files one tree reads, itself and its includes.
+pub const MAX_FILES: usize = 256;
+/// Most entries of `requires` in a tree and its includes together (each package is named once
+/// per file).
+pub const MAX_REQUIRES: usize = 256;
+/// Most parameters of a tree, and of one subtree.
+pub const MAX_PARAMS: usize = 1000;
+/// Longest value one `$param` reference or interpolation gives (bytes of text; a vector counts 8
+/// bytes per number).
+pub const MAX_VALUE_BYTES: usize = 64 * 1024;
+/// Most bytes of values that resolving the parameters of one tree may produce in all, every
+/// inlined subtree included: a parameter that refers to others, repeated, must not grow without
+/// bound.
+pub const MAX_RESOLVED_BYTES: usize = 64 * 1024 * 1024;
 
 /// A validated tree, ready to be built.
 #[derive(Debug, Clone)]

@@ -1,8 +1,8 @@
 //! The tree's own parameters: their defaults, in order, with the command line's overrides applied.
 
 use super::format::TreeFile;
-use super::load::LoadOptions;
-use super::params::{Scope, coerce, literal_of, resolve};
+use super::load::{LoadOptions, MAX_PARAMS};
+use super::params::{Scope, coerce, is_finite, literal_of, resolve};
 use crate::diag::{Diagnostics, did_you_mean};
 use crate::ron_ast;
 use sous_api::{Literal, ParamType};
@@ -32,7 +32,19 @@ pub(super) fn tree_params(
             );
         }
     }
-    let mut params: Vec<(String, Literal)> = Vec::new();
+    // One scope for every default, so that a default sees the parameters before it.
+    let mut scope = Scope::root(Vec::new());
+    if let Some((name, _)) = main.params.get(MAX_PARAMS) {
+        diags.error(
+            file,
+            name.span,
+            format!(
+                "the tree has {} parameters; at most {MAX_PARAMS}",
+                main.params.len()
+            ),
+        );
+        return Vec::new();
+    }
     for (name, value) in &main.params {
         if !is_param_name(&name.text) {
             diags.error(
@@ -45,9 +57,21 @@ pub(super) fn tree_params(
             );
             continue;
         }
-        let Some(default) = resolve(file, value, &Scope::root(params.clone()), diags) else {
+        let Some(default) = resolve(file, value, &scope, diags) else {
             continue;
         };
+        if !is_finite(&default) {
+            diags.error(
+                file,
+                value.span,
+                format!(
+                    "parameter `{}` must be a finite number, found {}",
+                    name.text,
+                    default.to_ron()
+                ),
+            );
+            continue;
+        }
         let value = match overrides.iter().rev().find(|(n, _)| *n == name.text) {
             Some((_, text)) => match override_value(text, &default) {
                 Ok(v) => v,
@@ -58,9 +82,9 @@ pub(super) fn tree_params(
             },
             None => default,
         };
-        params.push((name.text.clone(), value));
+        scope.push_outermost(name.text.clone(), value);
     }
-    params
+    scope.into_outermost()
 }
 
 /// An override's value, parsed as RON (a bare word is a string) and given the type of the default it

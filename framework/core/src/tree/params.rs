@@ -1,31 +1,75 @@
 //! Parameter values: `$name` references, literals, and checking them against a node's schema.
 
+use super::load::{MAX_RESOLVED_BYTES, MAX_VALUE_BYTES};
 use crate::diag::{Diagnostics, did_you_mean};
 use crate::ron_ast::{Node, Ron, Span};
 use sous_api::{BackendInfo, Literal, ParamSpec, ParamType, format_float};
 use std::path::Path;
 use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
-/// The parameters visible where a value is resolved: a subtree's own, then the tree's.
+/// The parameters visible where a value is resolved: a subtree's own, then the tree's. Layers are
+/// shared, not copied, by the scopes made from one another.
 #[derive(Debug, Clone, Default)]
 pub struct Scope {
     /// Innermost first: the subtree's parameters, then each enclosing scope's.
-    pub layers: Vec<Vec<(String, Literal)>>,
+    layers: Vec<Arc<Vec<(String, Literal)>>>,
+    /// Bytes of values resolved so far, shared by every scope made from this one (see
+    /// [`MAX_RESOLVED_BYTES`]).
+    resolved: Arc<AtomicUsize>,
 }
 
 impl Scope {
     /// A scope of the tree's parameters.
     pub fn root(params: Vec<(String, Literal)>) -> Self {
         Scope {
-            layers: vec![params],
+            layers: vec![Arc::new(params)],
+            resolved: Arc::default(),
         }
     }
 
     /// This scope with an inner layer in front.
     pub fn with_inner(&self, inner: Vec<(String, Literal)>) -> Self {
-        let mut layers = vec![inner];
+        let mut layers = vec![Arc::new(inner)];
         layers.extend(self.layers.iter().cloned());
-        Scope { layers }
+        Scope {
+            layers,
+            resolved: Arc::clone(&self.resolved),
+        }
+    }
+
+    /// The outermost layer alone (the tree's own parameters), sharing this scope's budget.
+    pub fn outermost(&self) -> Self {
+        Scope {
+            layers: self.layers.last().cloned().into_iter().collect(),
+            resolved: Arc::clone(&self.resolved),
+        }
+    }
+
+    /// Adds a parameter to the outermost layer.
+    pub fn push_outermost(&mut self, name: String, value: Literal) {
+        if let Some(layer) = self.layers.last_mut() {
+            Arc::make_mut(layer).push((name, value));
+        }
+    }
+
+    /// The parameters of the outermost layer.
+    pub fn into_outermost(mut self) -> Vec<(String, Literal)> {
+        self.layers
+            .pop()
+            .map(Arc::unwrap_or_clone)
+            .unwrap_or_default()
+    }
+
+    /// Whether the values resolved in this scope and those made from it are still within
+    /// [`MAX_RESOLVED_BYTES`].
+    fn within_budget(&self) -> bool {
+        self.resolved.load(Ordering::Relaxed) <= MAX_RESOLVED_BYTES
+    }
+
+    /// Counts `bytes` more resolved.
+    fn charge(&self, bytes: usize) {
+        self.resolved.fetch_add(bytes, Ordering::Relaxed);
     }
 
     /// The value of `name`.
@@ -36,7 +80,10 @@ impl Scope {
     }
 
     fn names(&self) -> impl Iterator<Item = &str> {
-        self.layers.iter().flatten().map(|(n, _)| n.as_str())
+        self.layers
+            .iter()
+            .flat_map(|l| l.iter())
+            .map(|(n, _)| n.as_str())
     }
 }
 
@@ -89,9 +136,60 @@ pub fn literal_of(node: &Node) -> Result<Literal, String> {
     }
 }
 
+/// Whether every number of a value is finite (RON reads `NaN` and `inf` literals).
+pub fn is_finite(v: &Literal) -> bool {
+    match v {
+        Literal::Number(x) => x.is_finite(),
+        Literal::Vector(v) => v.iter().all(|x| x.is_finite()),
+        _ => true,
+    }
+}
+
+/// The bytes a value takes: its text, 8 per number of a vector, 8 for a scalar.
+fn value_bytes(v: &Literal) -> usize {
+    match v {
+        Literal::Text(s) => s.len(),
+        Literal::Vector(v) => 8 * v.len(),
+        _ => 8,
+    }
+}
+
 /// Resolves a value: `"$name"` is the parameter's value, `"-$name"` its negation, and `$name` inside a
 /// longer string is replaced by the parameter's text (`"foods/$food.ron"`); `$$` is a literal `$`.
+///
+/// A value longer than [`MAX_VALUE_BYTES`], or resolving more than [`MAX_RESOLVED_BYTES`] in one
+/// tree, is an error at the value: parameters that refer to others, repeated, cannot blow up.
 pub fn resolve(
+    file: &Arc<Path>,
+    node: &Node,
+    scope: &Scope,
+    diags: &mut Diagnostics,
+) -> Option<Literal> {
+    if !scope.within_budget() {
+        diags.error(
+            file,
+            node.span,
+            format!(
+                "resolving the tree's parameters gives more than {MAX_RESOLVED_BYTES} bytes of values in all; do parameters refer to each other, repeated, or is a large subtree inlined many times?"
+            ),
+        );
+        return None;
+    }
+    let value = resolve_value(file, node, scope, diags)?;
+    let bytes = value_bytes(&value);
+    scope.charge(bytes);
+    if bytes > MAX_VALUE_BYTES {
+        diags.error(
+            file,
+            node.span,
+            format!("this value is {bytes} bytes long; a parameter value may be at most {MAX_VALUE_BYTES}"),
+        );
+        return None;
+    }
+    Some(value)
+}
+
+fn resolve_value(
     file: &Arc<Path>,
     node: &Node,
     scope: &Scope,
@@ -144,6 +242,10 @@ pub fn resolve(
     let lookup = |name: &str, diags: &mut Diagnostics| -> Option<Literal> {
         match scope.get(name) {
             Some(v) => Some(v.clone()),
+            None if diags.is_full() => {
+                diags.error(file, node.span, format!("unknown parameter `${name}`"));
+                None
+            }
             None => {
                 diags.error_help(
                     file,
@@ -217,7 +319,20 @@ pub fn resolve(
             ok = false;
             continue;
         }
-        match lookup(&name, diags) {
+        let value = lookup(&name, diags);
+        if let Some(v) = &value
+            && out.len() + value_bytes(v) > MAX_VALUE_BYTES
+        {
+            diags.error(
+                file,
+                node.span,
+                format!(
+                    "putting `${name}` into this string makes it longer than {MAX_VALUE_BYTES} bytes; do parameters refer to each other, repeated?"
+                ),
+            );
+            return None;
+        }
+        match value {
             Some(Literal::Text(t)) => out.push_str(&t),
             Some(Literal::Number(v)) => out.push_str(&format_float(v)),
             Some(Literal::Integer(v)) => out.push_str(&v.to_string()),
@@ -352,6 +467,11 @@ pub fn check_params(
     let mut values: Vec<(String, Literal)> = Vec::new();
     for (name, value) in given {
         let Some(spec) = specs.iter().find(|s| s.name == name.text) else {
+            if diags.is_full() {
+                let message = format!("`{node_name}` has no parameter `{}`", name.text);
+                diags.error(file, name.span, message);
+                continue;
+            }
             let names: Vec<&str> = specs.iter().map(|s| s.name.as_str()).collect();
             diags.error_help(
                 file,

@@ -4,6 +4,7 @@
 
 use super::format::TreeHeader;
 use super::includes::Files;
+use super::load::MAX_REQUIRES;
 use crate::diag::{Diagnostics, did_you_mean};
 use crate::registry::Registry;
 use crate::ron_ast::Span;
@@ -34,8 +35,20 @@ pub fn read_requires(path: &Path) -> Result<Vec<Required>, Diagnostics> {
         return Err(diags);
     };
     let mut out: Vec<Required> = Vec::new();
-    files.walk(&root, &header, &mut diags, &mut |file, header, _, _| {
+    let mut named = 0usize;
+    files.walk(&root, &header, &mut diags, &mut |file, header, _, diags| {
         for (id, span) in &header.requires {
+            named += 1;
+            if named > MAX_REQUIRES {
+                if named == MAX_REQUIRES + 1 {
+                    diags.error(
+                        file,
+                        *span,
+                        format!("a tree and its includes may name at most {MAX_REQUIRES} required packages"),
+                    );
+                }
+                return;
+            }
             if !out.iter().any(|r| &r.id == id) {
                 out.push(Required {
                     id: id.clone(),

@@ -2,9 +2,9 @@
 //! parameters (defaults replaced by the caller's values) and expanding its root in its own file.
 
 use super::expand::{At, Expander};
-use super::load::{PlanKind, PlanNode};
+use super::load::{MAX_PARAMS, PlanKind, PlanNode};
 use super::nodes::NodeTag;
-use super::params::{Scope, literal_of, resolve};
+use super::params::{is_finite, literal_of, resolve};
 use crate::diag::did_you_mean;
 use crate::ron_ast::{Name, Node, Span};
 use sous_api::Literal;
@@ -49,10 +49,31 @@ impl Expander<'_> {
             );
             return None;
         }
+        if def.params.len() > MAX_PARAMS {
+            self.diags.error(
+                def_file,
+                def.name.span,
+                format!(
+                    "subtree `{}` has {} parameters; at most {MAX_PARAMS}",
+                    name.text,
+                    def.params.len()
+                ),
+            );
+            return None;
+        }
         // The subtree's own parameters: its defaults, replaced by the caller's values.
         let mut inner: Vec<(String, Literal)> = Vec::new();
         for (pname, pvalue) in &def.params {
             match literal_of(pvalue) {
+                Ok(l) if !is_finite(&l) => self.diags.error(
+                    def_file,
+                    pvalue.span,
+                    format!(
+                        "parameter `{}` must be a finite number, found {}",
+                        pname.text,
+                        l.to_ron()
+                    ),
+                ),
                 Ok(l) => inner.push((pname.text.clone(), l)),
                 Err(msg) => self.diags.error(
                     def_file,
@@ -78,9 +99,7 @@ impl Expander<'_> {
             }
         }
         // Unresolved names inside the subtree fall back to the tree's parameters.
-        let root_scope = Scope {
-            layers: at.scope.layers.last().cloned().into_iter().collect(),
-        };
+        let root_scope = at.scope.outermost();
         let inner_scope = root_scope.with_inner(inner);
         let path = format!("{}/{}", at.path, name.text);
         let inside = At {

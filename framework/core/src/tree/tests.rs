@@ -266,3 +266,96 @@ fn an_included_file_with_sensors_is_refused_at_its_include() {
         "{msg}"
     );
 }
+
+/// Trees that would make the loader blow up (parameters that refer to others, repeated; subtrees
+/// that double their argument; a million nodes; durations of 1e300 s) are refused at a location,
+/// quickly, and a file of a million faults keeps only the first [`MAX_DIAGNOSTICS`] problems.
+///
+/// [`MAX_DIAGNOSTICS`]: crate::diag::MAX_DIAGNOSTICS
+#[test]
+fn hostile_trees_are_refused_with_a_located_error_in_bounded_time() {
+    let doubling: Vec<String> = std::iter::once(r#""p0": "xxxxxxxxxxxxxxxx""#.to_string())
+        .chain((1..64).map(|i| format!(r#""p{i}": "$p{}$p{}""#, i - 1, i - 1)))
+        .collect();
+    let exp_params = format!("Tree(params: {{{}}}, root: Succeed)", doubling.join(", "));
+    let subtrees: Vec<String> = std::iter::once(
+        r#""s0": Subtree(params: {"v": ""}, root: Fail("$v"))"#.to_string(),
+    )
+    .chain((1..64).map(|i| {
+        format!(
+            r#""s{i}": Subtree(params: {{"v": ""}}, root: SubTree("s{}", {{"v": "$v$v"}}))"#,
+            i - 1
+        )
+    }))
+    .collect();
+    let exp_subtrees = format!(
+        r#"Tree(params: {{"x": "abcdefgh"}}, subtrees: {{{}}}, root: SubTree("s63", {{"v": "$x"}}))"#,
+        subtrees.join(", ")
+    );
+    let many_params = format!(
+        "Tree(params: {{{}}}, root: Succeed)",
+        (0..1001)
+            .map(|i| format!(r#""q{i}": 1"#))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    let many_values = format!(
+        "Tree(root: Sequence([{}]))",
+        vec!["Succeed"; 600_000].join(",")
+    );
+    let many_requires = format!(
+        "Tree(requires: [{}], root: Succeed)",
+        (0..300)
+            .map(|i| format!(r#""p{i}""#))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    let cases = [
+        (exp_params.as_str(), "longer than 65536 bytes"),
+        (many_requires.as_str(), "at most 256 required packages"),
+        (exp_subtrees.as_str(), "longer than 65536 bytes"),
+        (many_params.as_str(), "at most 1000"),
+        (many_values.as_str(), "more than 500000 values"),
+        ("Tree(root: Wait(1e300))", "out of range"),
+        ("Tree(root: Wait(inf))", "finite"),
+        (
+            r#"Tree(params: {"v": NaN}, root: Succeed)"#,
+            "must be a finite number",
+        ),
+        (
+            r#"Tree(subtrees: {"s": Subtree(params: {"v": (1.0, -inf)}, root: Succeed)}, root: SubTree("s"))"#,
+            "must be a finite number",
+        ),
+        ("Tree(root: Timeout(1e9, Succeed))", "out of range"),
+    ];
+    for (text, says) in cases {
+        let start = std::time::Instant::now();
+        let (path, loaded) = load(text);
+        let diags = loaded.expect_err(says);
+        let shown = diags.to_string();
+        assert!(shown.contains(says), "expected `{says}`: {shown}");
+        assert!(
+            shown.starts_with(&format!("{}:", path.display())),
+            "{shown}"
+        );
+        assert!(
+            start.elapsed().as_secs() < 10,
+            "{says}: {:?}",
+            start.elapsed()
+        );
+    }
+    let unknown = format!(
+        "Tree(root: Sequence([{}]))",
+        vec!["Sukceed"; 5000].join(",")
+    );
+    let (_, loaded) = load(&unknown);
+    let diags = loaded.expect_err("unknown nodes");
+    assert!(diags.len() >= 5000, "{}", diags.len());
+    assert_eq!(diags.iter().count(), crate::diag::MAX_DIAGNOSTICS);
+    let more = diags.len() - crate::diag::MAX_DIAGNOSTICS;
+    assert!(
+        diags
+            .to_string()
+            .contains(&format!("… and {more} more problems"))
+    );
+}
