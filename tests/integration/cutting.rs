@@ -243,7 +243,7 @@ fn chop_ron_chops_tofu_straight_down_with_the_same_skills() {
 }
 
 #[test]
-fn a_run_halted_while_slicing_ends_holding_with_the_push_ramped_down_through_the_envelope() {
+fn a_run_halted_while_slicing_ends_with_every_arm_holding_without_push() {
     use std::sync::Arc;
     use std::sync::atomic::{AtomicBool, Ordering};
     let flag = Arc::new(AtomicBool::new(false));
@@ -269,15 +269,21 @@ fn a_run_halted_while_slicing_ends_holding_with_the_push_ramped_down_through_the
     );
     assert_eq!(report.status, RunStatus::Interrupted);
     assert!(started.iter().any(|p| p.ends_with("slice_dmp")));
-    // The last command is the hold of the knife where it is, no push: the envelope ramped the
-    // push down (torque-rate limit) over the final cycles instead of dropping it at once.
-    let last = sim.last_commands()[0];
-    let pose = sim.tool_pose(0).unwrap();
+    assert!(slicing_since.is_some());
+    // The last commands, through the envelope: the knife holds where it is, with no push and its
+    // spring released (it was stretched into the food); the tongs hold where they are and keep
+    // their grip on the food.
+    let last = sim.last_commands();
+    for (arm, cmd) in last.iter().enumerate() {
+        let pose = sim.tool_pose(arm).unwrap();
+        let off = (cmd.target.translation.vector - pose.translation.vector).norm();
+        assert!(off < 1e-3, "arm {arm} holds {off} m off its tool: {cmd:?}");
+        assert_eq!(cmd.feedforward.force.norm(), 0.0);
+    }
     assert!(
-        (last.target.translation.vector - pose.translation.vector).norm() < 1e-3,
-        "{last:?}"
+        last[1].gripper.is_some_and(|g| g.force > 0.0),
+        "{:?}",
+        last[1]
     );
-    assert_eq!(last.feedforward.force.norm(), 0.0);
-    assert!(report.envelope.torque_rate > 0, "{:?}", report.envelope);
     assert!(report.peak_force[0] < 50.0);
 }

@@ -101,8 +101,8 @@ pub struct SafetyLimits {
 type Range = (&'static str, f64, f64, f64, &'static str, &'static str);
 
 impl SafetyLimits {
-    /// Limits for tests and examples: the values of `robots/sim.ron`. A setup file never falls back
-    /// on them.
+    /// Limits for tests and examples: those of `robots/sim.ron` but for its workspace (here a 2 m box
+    /// about the origin) and its knife cone (none). A setup file never falls back on them.
     pub fn reference() -> SafetyLimits {
         SafetyLimits {
             max_force: 50.0,
@@ -193,7 +193,8 @@ impl SafetyLimits {
                     format!(" {unit}")
                 };
                 return Err(format!(
-                    "safety limit `{name}` must be between {lo} and {hi}{unit} (above {hi}: {why}), found {v}"
+                    "safety limit `{name}` must be between {lo} and {hi}{unit} (above {hi}: {why}), found {}",
+                    crate::schema::format_float(v)
                 ));
             }
         }
@@ -222,16 +223,25 @@ impl SafetyLimits {
             if !(cone.max_tilt.is_finite() && cone.max_tilt > 0.0 && cone.max_tilt <= 1.5) {
                 return Err(format!(
                     "safety `tool_cones`: the cone of arm `{}` must have a `max_tilt` between 0 and 1.5 rad, found {}",
-                    cone.arm, cone.max_tilt
+                    cone.arm,
+                    crate::schema::format_float(cone.max_tilt)
                 ));
             }
         }
         Ok(())
     }
 
-    /// Checks the limits against the robot they are for: every cone names one of its arms.
+    /// Checks the limits against the robot they are for: every cone names one of its arms, and the
+    /// wrench stream may age by at least one of its periods.
     pub fn validate_for(&self, info: &BackendInfo) -> Result<(), String> {
         self.validate()?;
+        if info.wrench_rate > 0.0 && self.max_wrench_age < 1.0 / info.wrench_rate {
+            return Err(format!(
+                "safety `max_wrench_age` ({} s) is shorter than one period of the robot's {} Hz wrench stream: every run would stop",
+                crate::schema::format_float(self.max_wrench_age),
+                crate::schema::format_float(info.wrench_rate)
+            ));
+        }
         for cone in &self.tool_cones {
             if info.arm_index(&cone.arm).is_none() {
                 let arms: Vec<&str> = info.arms.iter().map(|a| a.name.as_str()).collect();

@@ -201,6 +201,19 @@ impl<'o, B: Backend> Executor<'o, B> {
             .map_err(|e| format!("cannot read the robot before starting: {e}"))?;
         let holds: Vec<ArmCommand> = obs.arms.iter().map(|a| ArmCommand::hold(a.pose)).collect();
         let info = backend.info().clone();
+        if obs.arms.len() != info.arms.len() {
+            return Err(format!(
+                "the robot reports {} arms where its description has {}",
+                obs.arms.len(),
+                info.arms.len()
+            ));
+        }
+        let period = info.control_period;
+        if !(period.is_finite() && period > 0.0 && period <= 0.1) {
+            return Err(format!(
+                "the robot's control period must be above 0 and at most 0.1 s, found {period}"
+            ));
+        }
         let mut envelope = Envelope::new(options.safety.clone(), &info)?;
         // The envelope starts from these holds, so the tree's first target is profiled from where
         // each arm is.
@@ -617,32 +630,55 @@ impl<'o, B: Backend> Executor<'o, B> {
         self.report.ground_truth = self.backend.ground_truth();
     }
 
-    /// Sends the final commands through the envelope until it passes them unchanged. `cut_short`: the
-    /// holds in `commands` have not been sent yet; otherwise the tree's last commands have, and are
-    /// sent again only if the envelope reshaped them.
+    /// Sends the final commands through the envelope until it passes them unchanged, for at most
+    /// [`SETTLE_TIME`]. `cut_short`: the run was stopped, and every arm holds where it is, the hold
+    /// renewed at the measured pose each cycle (a hold where the tool is always passes); otherwise
+    /// the tree's last commands are sent again only if the envelope reshaped them. Settling ends at
+    /// once, leaving the last command that passed the envelope in force, when the robot fails to
+    /// report, reports the wrong arms, or its observation fails the envelope's checks.
     fn settle(&mut self, cut_short: bool) {
         if !cut_short && !self.last_reshaped {
             return;
         }
-        let asked: Vec<ArmCommand> = if cut_short {
+        let template: Vec<ArmCommand> = if cut_short {
             self.commands.as_slice().to_vec()
         } else {
             self.asked.clone()
         };
-        if !asked.iter().all(ArmCommand::is_valid) {
+        if !template.iter().all(ArmCommand::is_valid) {
             return;
         }
         let dt = self.backend.info().control_period;
         let cycles = (SETTLE_TIME / dt).ceil() as u64;
         for _ in 0..cycles {
-            if self.backend.observe(&mut self.obs).is_err() {
+            if self.backend.observe(&mut self.obs).is_err() || self.obs.arms.len() != template.len()
+            {
                 return;
             }
             self.note_peak_forces();
+            let t = self.backend.now();
+            if self.envelope.check_observation(&self.obs, t).is_err() {
+                return;
+            }
+            let asked: Vec<ArmCommand> = if cut_short {
+                template
+                    .iter()
+                    .zip(&self.obs.arms)
+                    .map(|(c, arm)| ArmCommand {
+                        target: arm.pose,
+                        feedforward: sous_api::Wrench::zeros(),
+                        ..*c
+                    })
+                    .collect()
+            } else {
+                template.clone()
+            };
             let mut cmds = ArmCommands::new(asked.clone());
-            let reshaped = self.envelope.apply(&mut cmds, &self.obs, dt).is_err()
-                || cmds.as_slice() != asked.as_slice();
-            // A hold the backend refuses leaves its own stop in force; the run has ended anyway.
+            if self.envelope.apply(&mut cmds, &self.obs, dt).is_err() {
+                return;
+            }
+            let reshaped = cmds.as_slice() != asked.as_slice();
+            // A command the backend refuses leaves its own stop in force; the run has ended anyway.
             if self.backend.step(cmds.as_slice()).is_err() {
                 return;
             }

@@ -11,18 +11,21 @@
 //! 2. **The target** (unless it is a hold where the tool is, which is always allowed): into the
 //!    workspace box; then along a profile whose speed, acceleration and jerk stay within their limits
 //!    (translation and rotation), braking so that it reaches a standing target without overshoot;
-//!    the tool's z axis into its cone; away from the other arms' tools; and no farther ahead of the
-//!    measured pose than the tracking limit.
-//! 3. **Breakthrough**: a tool that moves toward its target much faster than the target moves (the
-//!    knife through the food, onto the board) has its target brought back to where it is and its push
-//!    dropped, so that the stored spring force does not slam it into what is below.
-//! 4. **Force guard**: the force the command asks of the arm (`K (x_d − x) + f_ff`) is capped at the
-//!    force limit, and the cap falls linearly to zero as the measured force rises from
-//!    `force_guard × max_force` to `max_force`: a stiff object stalls the tool below the limit.
-//! 5. **Joints**, where the backend reports them: the command's joint torques (`Jᵀ w`) within the
-//!    URDF's effort limits; no push toward a joint limit once a joint is within the margin of it; the
-//!    commanded torque changes no faster than the torque-rate limit (the command is blended from the
-//!    previous one).
+//!    the tool's z axis into its cone; no farther ahead of the measured pose than the tracking limit;
+//!    out of the other arms' tools' spheres (and back into the box).
+//! 3. **Torque rate**, where the backend reports joints: the change of a joint's torque (`Jᵀ w`)
+//!    that the command makes is at most the torque-rate limit per second (the command is blended
+//!    from the previous one).
+//! 4. **Guards**, each only bringing the target toward the tool or lessening the push, so that no
+//!    earlier limit can undo them: a tool that moves toward its target much faster than the target
+//!    moves (the knife through the food, onto the board) has its target brought back to it and its
+//!    push dropped (**breakthrough**); the force the command asks of the arm (`K (x_d − x) + f_ff`) is
+//!    capped at the force limit, and the cap falls linearly to zero as the measured force rises from
+//!    `force_guard × max_force` to `max_force`, so that a stiff object stalls the tool below the limit
+//!    (**force guard**); the command's joint torques within the URDF's effort limits, and no push
+//!    toward a joint limit once a joint is within the margin of it (**joints**).
+//!
+//! A part of the target moved off its profile by a later stage restarts its profile from rest there.
 //!
 //! A run stops (safety stop) on a measured force above the limit, a joint beyond its position or
 //! velocity limit, a non-finite command (that arm is held, the others still pass the envelope), and a
@@ -79,12 +82,53 @@ struct Track {
 }
 
 impl Track {
-    /// The setpoint stands: the next one starts from rest.
-    fn rest(&mut self) {
-        self.velocity = Vector3::zeros();
-        self.acceleration = Vector3::zeros();
-        self.angular_velocity = Vector3::zeros();
-        self.angular_acceleration = Vector3::zeros();
+    /// The setpoint stands: the next one starts from rest, in the parts `moved` names.
+    fn rest(&mut self, moved: Moved) {
+        if moved.translation {
+            self.velocity = Vector3::zeros();
+            self.acceleration = Vector3::zeros();
+        }
+        if moved.rotation {
+            self.angular_velocity = Vector3::zeros();
+            self.angular_acceleration = Vector3::zeros();
+        }
+    }
+}
+
+/// Which parts of a target a stage of the envelope moved off its profile.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+struct Moved {
+    translation: bool,
+    rotation: bool,
+}
+
+impl Moved {
+    const NONE: Moved = Moved {
+        translation: false,
+        rotation: false,
+    };
+    const TRANSLATION: Moved = Moved {
+        translation: true,
+        rotation: false,
+    };
+    const ROTATION: Moved = Moved {
+        translation: false,
+        rotation: true,
+    };
+    const BOTH: Moved = Moved {
+        translation: true,
+        rotation: true,
+    };
+
+    fn any(self) -> bool {
+        self.translation || self.rotation
+    }
+}
+
+impl std::ops::BitOrAssign for Moved {
+    fn bitor_assign(&mut self, other: Moved) {
+        self.translation |= other.translation;
+        self.rotation |= other.rotation;
     }
 }
 
@@ -155,7 +199,8 @@ impl Envelope {
             let finite = arm.q.iter().chain(arm.dq.iter()).all(|v| v.is_finite())
                 && arm.pose.translation.vector.iter().all(|v| v.is_finite())
                 && arm.pose.rotation.coords.iter().all(|v| v.is_finite())
-                && arm.wrench.is_finite();
+                && arm.wrench.is_finite()
+                && arm.jacobian.is_none_or(|j| j.iter().all(|v| v.is_finite()));
             if !finite {
                 return Err(format!(
                     "{} reports a non-finite state or wrench: sensor failure",
@@ -263,8 +308,9 @@ impl Envelope {
         let mut invalid = None;
         for (i, cmd) in commands.as_mut_slice().iter_mut().enumerate() {
             let Some(state) = obs.arms.get(i) else {
-                // The executor checks that the robot reports every arm; without a state, hold.
-                continue;
+                // The executor checks that the robot reports every arm; a command for an arm with
+                // no state is refused, never sent unlimited.
+                return Err(format!("{} has no measured state", self.arm_name(i)));
             };
             if !cmd.is_valid() {
                 invalid.get_or_insert(i);
@@ -288,32 +334,40 @@ impl Envelope {
         let previous = self.tracks[i].sent;
         self.limit_effort(cmd, previous.as_ref(), dt);
         let holding = cmd.target == state.pose;
+        if !holding {
+            self.clamp_to_workspace(cmd);
+        }
+        // The skill's target as the profile follows it: inside the workspace.
         let requested = cmd.target;
-        let mut reshaped = false;
+        let mut moved = Moved::NONE;
         if holding {
-            self.tracks[i].rest();
+            self.tracks[i].rest(Moved::BOTH);
         } else {
             self.limit_motion(i, cmd, dt);
-            reshaped |= self.limit_cone(i, cmd);
-            reshaped |= self.keep_apart(i, cmd, obs);
-            reshaped |= self.limit_tracking(cmd, state);
-            reshaped |= self.guard_breakthrough(i, cmd, state);
+            moved |= self.limit_cone(i, cmd);
+            moved |= self.limit_tracking(cmd, state);
+            moved |= self.keep_apart(i, cmd, obs);
         }
         self.tracks[i].requested = Some(requested);
-        reshaped |= self.guard_force(cmd, state);
-        if let (Some(jacobian), Some(joints)) = (state.jacobian.as_ref(), self.joints.get(i))
-            && joints.len() == jacobian.ncols()
-        {
-            let joints = joints.clone();
-            reshaped |= self.limit_joints(cmd, state, jacobian, &joints);
-            if let Some(prev) = previous.as_ref() {
-                reshaped |= self.limit_torque_rate(cmd, prev, state, jacobian, dt);
-            }
+        let jacobian = state
+            .jacobian
+            .as_ref()
+            .filter(|j| self.joints.get(i).is_some_and(|l| l.len() == j.ncols()));
+        if let (Some(jacobian), Some(prev)) = (jacobian, previous.as_ref()) {
+            moved |= self.limit_torque_rate(cmd, prev, state, jacobian, dt);
         }
-        if reshaped {
-            // The target was moved off its profile toward the tool: the profile restarts from rest.
-            self.tracks[i].rest();
+        // The guards come last: each only brings the target toward the tool or lessens the push,
+        // which every earlier limit allows.
+        if !holding {
+            moved |= self.guard_breakthrough(i, cmd, state);
         }
+        moved |= self.guard_force(cmd, state);
+        if let Some(jacobian) = jacobian {
+            let joints = self.joints[i].clone();
+            moved |= self.limit_joints(cmd, state, jacobian, &joints);
+        }
+        // A part of the target moved off its profile (toward the tool) restarts from rest there.
+        self.tracks[i].rest(moved);
         self.tracks[i].sent = Some(*cmd);
     }
 
@@ -366,17 +420,24 @@ impl Envelope {
         }
     }
 
-    /// Workspace box, then the speed, acceleration and jerk profile from the previous setpoint.
-    fn limit_motion(&mut self, i: usize, cmd: &mut ArmCommand, dt: f64) {
+    /// Moves a target into the workspace box; returns whether it was outside.
+    fn clamp_to_workspace(&mut self, cmd: &mut ArmCommand) -> bool {
         let l = &self.limits;
         let lo = Vector3::new(l.workspace_min.0, l.workspace_min.1, l.workspace_min.2);
         let hi = Vector3::new(l.workspace_max.0, l.workspace_max.1, l.workspace_max.2);
         let p = cmd.target.translation.vector;
         let inside = p.zip_zip_map(&lo, &hi, |v, l, h| v.clamp(l, h));
-        if inside != p {
-            self.adjusted.workspace += 1;
-            cmd.target.translation.vector = inside;
+        if inside == p {
+            return false;
         }
+        self.adjusted.workspace += 1;
+        cmd.target.translation.vector = inside;
+        true
+    }
+
+    /// The speed, acceleration and jerk profile from the previous setpoint.
+    fn limit_motion(&mut self, i: usize, cmd: &mut ArmCommand, dt: f64) {
+        let l = &self.limits;
         let track = &mut self.tracks[i];
         let Some(from) = track.sent.map(|c| c.target) else {
             // The first command of a run starts from the measured pose, which the tracking limit
@@ -419,13 +480,13 @@ impl Envelope {
             dt,
             angular,
         );
-        // A micrometre or a microradian short is the profile's rounding, not a reshaped command.
-        let reshaped = (step - gap).norm() > 1e-6 || (turn - turn_gap).norm() > 1e-6;
-        if reshaped {
+        // The profile's step is always what is sent; a micrometre or a microradian off the request
+        // is its rounding, not a reshaped command.
+        if (step - gap).norm() > 1e-6 || (turn - turn_gap).norm() > 1e-6 {
             self.adjusted.motion += 1;
-            cmd.target.translation.vector = from.translation.vector + step;
-            cmd.target.rotation = UnitQuaternion::from_scaled_axis(turn) * from.rotation;
         }
+        cmd.target.translation.vector = from.translation.vector + step;
+        cmd.target.rotation = UnitQuaternion::from_scaled_axis(turn) * from.rotation;
         (
             track.velocity,
             track.acceleration,
@@ -434,14 +495,14 @@ impl Envelope {
         ) = (v, a, w, alpha);
     }
 
-    fn limit_cone(&mut self, i: usize, cmd: &mut ArmCommand) -> bool {
+    fn limit_cone(&mut self, i: usize, cmd: &mut ArmCommand) -> Moved {
         let Some(max_tilt) = self.cones.get(i).copied().flatten() else {
-            return false;
+            return Moved::NONE;
         };
         let axis = cmd.target.rotation * Vector3::z();
         let tilt = axis.z.clamp(-1.0, 1.0).acos();
         if tilt <= max_tilt {
-            return false;
+            return Moved::NONE;
         }
         let about = axis.cross(&Vector3::z());
         let about = if about.norm() > 1e-9 {
@@ -453,13 +514,13 @@ impl Envelope {
         cmd.target.rotation =
             UnitQuaternion::from_scaled_axis(about * (tilt - max_tilt)) * cmd.target.rotation;
         self.adjusted.cone += 1;
-        true
+        Moved::ROTATION
     }
 
-    fn keep_apart(&mut self, i: usize, cmd: &mut ArmCommand, obs: &Observation) -> bool {
+    fn keep_apart(&mut self, i: usize, cmd: &mut ArmCommand, obs: &Observation) -> Moved {
         let min = self.limits.min_tool_separation;
         if min <= 0.0 {
-            return false;
+            return Moved::NONE;
         }
         let mut moved = false;
         for (j, other) in obs.arms.iter().enumerate() {
@@ -484,20 +545,23 @@ impl Envelope {
             cmd.target.translation.vector = centre + out * min;
             moved = true;
         }
-        if moved {
-            self.adjusted.separation += 1;
+        if !moved {
+            return Moved::NONE;
         }
-        moved
+        self.adjusted.separation += 1;
+        // Pushed out of another tool's sphere, the target must still be in the workspace.
+        self.clamp_to_workspace(cmd);
+        Moved::TRANSLATION
     }
 
-    fn limit_tracking(&mut self, cmd: &mut ArmCommand, state: &ArmState) -> bool {
+    fn limit_tracking(&mut self, cmd: &mut ArmCommand, state: &ArmState) -> Moved {
         let l = &self.limits;
-        let mut moved = false;
+        let mut moved = Moved::NONE;
         let here = state.pose.translation.vector;
         let ahead = cmd.target.translation.vector - here;
         if ahead.norm() > l.max_tracking_error {
             cmd.target.translation.vector = here + ahead * (l.max_tracking_error / ahead.norm());
-            moved = true;
+            moved.translation = true;
         }
         let angle = state.pose.rotation.angle_to(&cmd.target.rotation);
         if angle > l.max_tracking_angle {
@@ -505,32 +569,32 @@ impl Envelope {
                 .pose
                 .rotation
                 .slerp(&cmd.target.rotation, l.max_tracking_angle / angle);
-            moved = true;
+            moved.rotation = true;
         }
-        if moved {
+        if moved.any() {
             self.adjusted.tracking += 1;
         }
         moved
     }
 
-    fn guard_breakthrough(&mut self, i: usize, cmd: &mut ArmCommand, state: &ArmState) -> bool {
+    fn guard_breakthrough(&mut self, i: usize, cmd: &mut ArmCommand, state: &ArmState) -> Moved {
         let ahead = cmd.target.translation.vector - state.pose.translation.vector;
         if ahead.norm() < 1e-6 {
-            return false;
+            return Moved::NONE;
         }
         let towards =
             Vector3::new(state.twist[0], state.twist[1], state.twist[2]).dot(&ahead.normalize());
         let setpoint_speed = self.tracks[i].velocity.norm();
         if towards - setpoint_speed <= self.limits.max_velocity_error {
-            return false;
+            return Moved::NONE;
         }
         cmd.target.translation = state.pose.translation;
         cmd.feedforward.force = Vector3::zeros();
         self.adjusted.breakthrough += 1;
-        true
+        Moved::TRANSLATION
     }
 
-    fn guard_force(&mut self, cmd: &mut ArmCommand, state: &ArmState) -> bool {
+    fn guard_force(&mut self, cmd: &mut ArmCommand, state: &ArmState) -> Moved {
         let l = &self.limits;
         let measured = state.wrench.force.norm();
         let band = l.max_force * (1.0 - l.force_guard);
@@ -540,13 +604,13 @@ impl Envelope {
         let asked = spring(&cmd.stiffness, &ahead) + cmd.feedforward.force;
         let n = asked.norm();
         if n <= allowed {
-            return false;
+            return Moved::NONE;
         }
         let s = allowed / n;
         cmd.target.translation.vector = here + ahead * s;
         cmd.feedforward.force *= s;
         self.adjusted.force += 1;
-        true
+        Moved::TRANSLATION
     }
 
     fn limit_joints(
@@ -555,7 +619,7 @@ impl Envelope {
         state: &ArmState,
         jacobian: &sous_api::Jacobian,
         joints: &[JointInfo],
-    ) -> bool {
+    ) -> Moved {
         let tau = jacobian.transpose() * wrench_of(cmd, state);
         let mut scale: f64 = 1.0;
         let mut toward_limit = false;
@@ -572,11 +636,11 @@ impl Envelope {
             scale = 0.0;
         }
         if scale >= 1.0 {
-            return false;
+            return Moved::NONE;
         }
         scale_wrench(cmd, state, scale);
         self.adjusted.joints += 1;
-        true
+        Moved::BOTH
     }
 
     fn limit_torque_rate(
@@ -586,14 +650,15 @@ impl Envelope {
         state: &ArmState,
         jacobian: &sous_api::Jacobian,
         dt: f64,
-    ) -> bool {
+    ) -> Moved {
         // The change the command makes, at the same measured state: the arm's own motion changes the
-        // torque too, but that is physics, not a command.
+        // torque too, but that is physics, not a command. Both ways: a torque that drops at once
+        // is a jolt too. The guards come after this stage, so a reduction they demand is immediate.
         let change = jacobian.transpose() * (wrench_of(cmd, state) - wrench_of(previous, state));
-        let step = self.limits.max_joint_torque_rate * dt;
         let largest = change.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        let step = self.limits.max_joint_torque_rate * dt;
         if largest <= step {
-            return false;
+            return Moved::NONE;
         }
         let s = step / largest;
         let p = &previous.target.translation.vector;
@@ -606,7 +671,7 @@ impl Envelope {
             *k = k0 + (*k - k0) * s;
         }
         self.adjusted.torque_rate += 1;
-        true
+        Moved::BOTH
     }
 }
 
@@ -642,7 +707,11 @@ fn profile_step(
         Vector3::zeros()
     };
     let wanted = cap(target_velocity + closing, rates.speed);
-    let wanted_acceleration = (wanted - velocity) / dt;
+    // Ask for no more acceleration than the jerk limit can take back to zero by the time the
+    // velocity change is made (√(j Δv), half the continuous bound, for the discrete steps), so
+    // that reaching a speed never ends in a jerk.
+    let change = wanted - velocity;
+    let wanted_acceleration = cap(change / dt, (rates.jerk * change.norm()).sqrt());
     let jerk = cap((wanted_acceleration - acceleration) / dt, rates.jerk);
     let a = cap(acceleration + jerk * dt, rates.acceleration);
     let v = cap(velocity + a * dt, rates.speed);

@@ -71,7 +71,8 @@ fn targets_are_kept_in_the_workspace_and_below_the_speed_limit() {
     let far = moved_to(&obs, Vector3::new(0.0, -9.0, 0.0));
     let mut sent = obs.arms[0].pose.translation.vector;
     let mut observed = obs.clone();
-    for _ in 0..500 {
+    // 1 m at 0.25 m/s: the target reaches the workspace's edge at y = −1 and stays there.
+    for _ in 0..5000 {
         let before = sent;
         sent = send(&mut env, &observed, far).target.translation.vector;
         assert!((sent - before).norm() <= 0.25 * DT + 1e-12, "speed limit");
@@ -79,7 +80,10 @@ fn targets_are_kept_in_the_workspace_and_below_the_speed_limit() {
         observed.arms[0].pose.translation.vector = sent;
     }
     assert!(env.adjusted.workspace > 0 && env.adjusted.motion > 0);
-    assert!(sent.y >= -1.0 - 1e-12, "workspace: {sent}");
+    assert!(
+        (sent.y + 1.0).abs() < 1e-9,
+        "at the workspace's edge: {sent}"
+    );
 }
 
 #[test]
@@ -110,6 +114,53 @@ fn a_target_step_is_followed_within_the_acceleration_and_jerk_limits_without_ove
         x - start
     );
     assert!(farthest - 0.05 < 1e-9, "overshoot {} m", farthest - 0.05);
+}
+
+#[test]
+fn a_cruising_setpoint_given_a_new_target_stays_within_the_acceleration_and_jerk_limits() {
+    let limits = SafetyLimits::reference();
+    let (v_max, a_max, j_max) = (limits.max_speed, limits.max_acceleration, limits.max_jerk);
+    let obs = observation();
+    let mut env = envelope(limits);
+    send(&mut env, &obs, ArmCommand::hold(obs.arms[0].pose));
+    let mut observed = obs.clone();
+    let start = obs.arms[0].pose.translation.vector;
+    let (mut x, mut v, mut a) = (start, Vector3::zeros(), Vector3::zeros());
+    let mut request = obs.arms[0].pose;
+    for k in 0..3000 {
+        // The skill's target cruises at 3 mm/s along x, then jumps 5 cm along y and later 2 cm back.
+        request.translation.x = start.x + 0.003 * (k as f64 * DT).min(0.5);
+        if k == 500 {
+            request.translation.y += 0.05;
+        }
+        if k == 1500 {
+            request.translation.y -= 0.02;
+        }
+        let next = send(&mut env, &observed, ArmCommand::hold(request))
+            .target
+            .translation
+            .vector;
+        observed.arms[0].pose.translation.vector = next;
+        let v_next = (next - x) / DT;
+        let a_next = (v_next - v) / DT;
+        assert!(
+            v_next.norm() <= v_max * (1.0 + 1e-9),
+            "speed {} at {k}",
+            v_next.norm()
+        );
+        assert!(
+            a_next.norm() <= a_max * (1.0 + 1e-6),
+            "acceleration {} at {k}",
+            a_next.norm()
+        );
+        let jerk = ((a_next - a) / DT).norm();
+        assert!(jerk <= j_max * (1.0 + 1e-6), "jerk {jerk} at {k}");
+        (x, v, a) = (next, v_next, a_next);
+    }
+    assert!(
+        (x - request.translation.vector).norm() < 1e-6,
+        "reached the target"
+    );
 }
 
 #[test]
@@ -418,6 +469,26 @@ fn the_commanded_torque_changes_no_faster_than_the_torque_rate_limit() {
         previous = tau;
     }
     assert!(env.adjusted.torque_rate > 0);
+}
+
+#[test]
+fn the_torque_rate_limit_never_delays_the_force_guard() {
+    let (mut env, mut obs) = jointed(87.0, SafetyLimits::reference());
+    // 600 N/m × 5 cm down: 30 N asked, reached in steps (torque rate, profile).
+    let press = moved_to(&obs, Vector3::new(0.0, 0.0, -0.05));
+    for _ in 0..2000 {
+        send(&mut env, &obs, press);
+    }
+    let asked = |c: &ArmCommand, o: &Observation| wrench_of(c, &o.arms[0]).z.abs();
+    assert!((asked(&send(&mut env, &obs, press), &obs) - 30.0).abs() < 1e-6);
+    // The knife meets the board: at 48 N measured the guard allows 10 N, at once.
+    obs.arms[0].wrench.force.z = 48.0;
+    let sent = send(&mut env, &obs, press);
+    assert!(
+        asked(&sent, &obs) <= 10.0 + 1e-9,
+        "{} N asked",
+        asked(&sent, &obs)
+    );
 }
 
 #[test]
