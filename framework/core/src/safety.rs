@@ -7,8 +7,8 @@
 //!
 //! 1. **Effort bounds**: stiffness and damping ratio into their ranges; a stiffness may rise only at
 //!    its rate limit; the feed-forward force and torque are capped and may change only at their rate
-//!    limits, except toward zero (less push is always allowed).
-//! 2. **The target** (unless it is a hold where the tool is, which is always allowed): into the
+//!    limits, except toward zero.
+//! 2. **The target** (unless it is a hold where the tool is, which needs none of this): into the
 //!    workspace box; then along a profile whose speed, acceleration and jerk stay within their limits
 //!    (translation and rotation), braking so that it reaches a standing target without overshoot;
 //!    the tool's z axis into its cone; no farther ahead of the measured pose than the tracking limit;
