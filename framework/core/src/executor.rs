@@ -90,8 +90,8 @@ impl RunOptions {
         }
     }
 
-    /// Checks the options: a time limit that is a positive, finite number of seconds (at most a day),
-    /// and valid safety limits.
+    /// Checks the time limit: a positive, finite number of seconds, at most a day. (The safety
+    /// limits are checked against the robot when the envelope is made.)
     pub fn validate(&self) -> Result<(), String> {
         if !(self.max_time.is_finite() && self.max_time > 0.0 && self.max_time <= MAX_RUN_TIME) {
             return Err(format!(
@@ -99,7 +99,7 @@ impl RunOptions {
                 self.max_time
             ));
         }
-        self.safety.validate()
+        Ok(())
     }
 }
 

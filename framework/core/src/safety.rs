@@ -362,9 +362,17 @@ impl Envelope {
             moved |= self.guard_breakthrough(i, cmd, state);
         }
         moved |= self.guard_force(cmd, state);
-        if let Some(jacobian) = jacobian {
-            let joints = self.joints[i].clone();
-            moved |= self.limit_joints(cmd, state, jacobian, &joints);
+        if let Some(jacobian) = jacobian
+            && limit_joints(
+                cmd,
+                state,
+                jacobian,
+                &self.joints[i],
+                self.limits.joint_position_margin,
+            )
+        {
+            self.adjusted.joints += 1;
+            moved |= Moved::BOTH;
         }
         // A part of the target moved off its profile (toward the tool) restarts from rest there.
         self.tracks[i].rest(moved);
@@ -613,36 +621,6 @@ impl Envelope {
         Moved::TRANSLATION
     }
 
-    fn limit_joints(
-        &mut self,
-        cmd: &mut ArmCommand,
-        state: &ArmState,
-        jacobian: &sous_api::Jacobian,
-        joints: &[JointInfo],
-    ) -> Moved {
-        let tau = jacobian.transpose() * wrench_of(cmd, state);
-        let mut scale: f64 = 1.0;
-        let mut toward_limit = false;
-        let margin = self.limits.joint_position_margin;
-        for ((limit, t), q) in joints.iter().zip(tau.iter()).zip(&state.q) {
-            if t.abs() > limit.effort {
-                scale = scale.min(limit.effort / t.abs());
-            }
-            toward_limit |=
-                (*q > limit.upper - margin && *t > 0.0) || (*q < limit.lower + margin && *t < 0.0);
-        }
-        if toward_limit {
-            // Pushing a joint into its limit: hold the tool where it is instead.
-            scale = 0.0;
-        }
-        if scale >= 1.0 {
-            return Moved::NONE;
-        }
-        scale_wrench(cmd, state, scale);
-        self.adjusted.joints += 1;
-        Moved::BOTH
-    }
-
     fn limit_torque_rate(
         &mut self,
         cmd: &mut ArmCommand,
@@ -673,6 +651,37 @@ impl Envelope {
         self.adjusted.torque_rate += 1;
         Moved::BOTH
     }
+}
+
+/// Scales the command's wrench so that its joint torques (`Jᵀ w`) stay within the joints' effort
+/// limits, and holds the tool where it is when the command would push a joint that is within
+/// `margin` of a limit further toward it. Returns whether it changed the command.
+fn limit_joints(
+    cmd: &mut ArmCommand,
+    state: &ArmState,
+    jacobian: &sous_api::Jacobian,
+    joints: &[JointInfo],
+    margin: f64,
+) -> bool {
+    let tau = jacobian.transpose() * wrench_of(cmd, state);
+    let mut scale: f64 = 1.0;
+    let mut toward_limit = false;
+    for ((limit, t), q) in joints.iter().zip(tau.iter()).zip(&state.q) {
+        if t.abs() > limit.effort {
+            scale = scale.min(limit.effort / t.abs());
+        }
+        toward_limit |=
+            (*q > limit.upper - margin && *t > 0.0) || (*q < limit.lower + margin && *t < 0.0);
+    }
+    if toward_limit {
+        // Pushing a joint into its limit: hold the tool where it is instead.
+        scale = 0.0;
+    }
+    if scale >= 1.0 {
+        return false;
+    }
+    scale_wrench(cmd, state, scale);
+    true
 }
 
 /// Time constant (s) with which a setpoint closes its last millimetre to a standing target.

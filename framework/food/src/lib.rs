@@ -354,16 +354,12 @@ impl FoodFile {
                 "material.membrane_tension",
                 m.membrane_tension,
                 MEMBRANE_TENSION,
-                " N/m",
+                "N/m",
             ),
-            ("dmp.phi_x", self.dmp.phi_x, PHI_CM, " cm"),
-            ("dmp.phi_z", self.dmp.phi_z, PHI_CM, " cm"),
+            ("dmp.phi_x", self.dmp.phi_x, PHI_CM, "cm"),
+            ("dmp.phi_z", self.dmp.phi_z, PHI_CM, "cm"),
         ] {
-            if !(v.is_finite() && v >= min && v <= max) {
-                return Err(format!(
-                    "{name} must be a finite number within {min}..={max}{unit}, got {v}"
-                ));
-            }
+            sous_api::input::check_range(name, v, min, max, unit)?;
         }
         Ok(())
     }

@@ -1,6 +1,5 @@
 //! The simulator as a registered backend (package `sous.sim`): setup files `SimSetup(…)`.
 
-use crate::SimError;
 use crate::backend::{SimBackend, SimOptions};
 use crate::setup::{SimSetup, ToolKind};
 use sous_api::{
@@ -41,14 +40,14 @@ impl BackendKind for SimKind {
 
     fn describe(&self, setup: &Path) -> Result<BackendDescription, SetupError> {
         let s = SimSetup::from_file(setup).map_err(|e| SetupError::new(e.to_string()))?;
-        // The robot description too, so that a broken URDF is bad input for `validate` as well.
-        s.check_robot(setup)
+        // The robot description too, so that a broken URDF is bad input for `validate` as well;
+        // it gives the arms' joint limits.
+        let joints = s
+            .check_robot(setup)
             .map_err(|e| SetupError::new(e.to_string()))?;
         let mut info = backend_info(&s, !s.mics.is_empty());
-        let dir = setup.parent().unwrap_or(Path::new("."));
-        let joints = arm_joints(&s, dir).map_err(|e| SetupError::new(e.to_string()))?;
-        for (arm, joints) in info.arms.iter_mut().zip(joints) {
-            arm.joints = joints;
+        for (arm, limits) in info.arms.iter_mut().zip(joints) {
+            arm.joints = limits.iter().map(joint_info).collect();
         }
         Ok(BackendDescription {
             info,
@@ -66,21 +65,6 @@ impl BackendKind for SimKind {
             .map(|b| Box::new(b) as Box<dyn Backend>)
             .map_err(|e| SetupError::new(e.to_string()))
     }
-}
-
-/// The joints of every arm, with their limits, from the setup's URDF.
-fn arm_joints(setup: &SimSetup, dir: &Path) -> Result<Vec<Vec<JointInfo>>, SimError> {
-    let urdf = crate::backend::resolve(dir, &setup.urdf);
-    let model = sous_kinematics::RobotModel::from_urdf_file(&urdf)?;
-    let root = model.root().unwrap_or("panda_link0").to_string();
-    setup
-        .arms
-        .iter()
-        .map(|a| {
-            let chain = model.chain(&root, &a.flange_link)?;
-            Ok(chain.limits().iter().map(joint_info).collect())
-        })
-        .collect()
 }
 
 /// A joint's URDF limits as a backend reports them.

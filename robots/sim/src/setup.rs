@@ -843,15 +843,14 @@ impl SimSetup {
     /// Reads the robot description the setup names (its `urdf`, relative to the setup file at
     /// `path`) and checks that every arm's `flange_link` is a link of it with a chain of
     /// [`sous_api::ARM_JOINTS`] movable joints from the root, and that `q0` is within the joint
-    /// limits: what `sous validate` checks of the robot without starting the simulation.
-    pub fn check_robot(&self, path: &Path) -> Result<(), SimError> {
+    /// limits: what `sous validate` checks of the robot without starting the simulation. Returns
+    /// each arm's joint limits, base to flange.
+    pub fn check_robot(
+        &self,
+        path: &Path,
+    ) -> Result<Vec<Vec<sous_kinematics::JointLimits>>, SimError> {
         let dir = path.parent().unwrap_or(Path::new("."));
-        let urdf = Path::new(&self.urdf);
-        let urdf = if urdf.is_absolute() {
-            urdf.to_path_buf()
-        } else {
-            dir.join(urdf)
-        };
+        let urdf = crate::backend::resolve(dir, &self.urdf);
         let model = sous_kinematics::RobotModel::from_urdf_file(&urdf).map_err(|e| match e {
             // A file that cannot be read is named with the field that names it.
             sous_kinematics::KinError::Io { .. } => SimError::Invalid {
@@ -861,6 +860,7 @@ impl SimSetup {
             e => SimError::Kinematics(e),
         })?;
         let root = model.root().unwrap_or_default().to_string();
+        let mut limits = Vec::with_capacity(self.arms.len());
         for (i, a) in self.arms.iter().enumerate() {
             let bad = |message: String| SimError::Invalid {
                 path: path.to_path_buf(),
@@ -890,8 +890,9 @@ impl SimSetup {
                     });
                 }
             }
+            limits.push(chain.limits());
         }
-        Ok(())
+        Ok(limits)
     }
 
     /// The knife arm's index.

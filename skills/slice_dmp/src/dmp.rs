@@ -253,11 +253,7 @@ impl SliceDmp {
             ("beta", self.beta, limits::GAIN),
             ("tau", self.tau, limits::TAU),
         ] {
-            if !(v.is_finite() && v >= lo && v <= hi) {
-                return Err(Error::Invalid(format!(
-                    "{name} must be a finite number within {lo}..={hi}, got {v}"
-                )));
-            }
+            sous_api::input::check_range(name, v, lo, hi, "").map_err(Error::Invalid)?;
         }
         self.basis.validate()?;
         self.x.validate("x", 2, self.basis.len())?;
