@@ -126,6 +126,8 @@ pub struct Scene {
     side_mode: bool,
     board_touch: bool,
     food_touch: bool,
+    /// The edge rested on the food's top (or in its crack) in the last sub-step.
+    top_touch: bool,
     tong_board_touch: bool,
     /// Thickness (m) of every slice cut off so far.
     pub slices: Vec<f64>,
@@ -163,6 +165,7 @@ impl Scene {
             side_mode: false,
             board_touch: false,
             food_touch: false,
+            top_touch: false,
             tong_board_touch: false,
             slices: Vec::new(),
             peak_force: 0.0,
@@ -278,6 +281,8 @@ impl Scene {
         h: f64,
         edge: Vector3<f64>,
     ) -> Option<ContactForce> {
+        // Every early return below leaves the top contact off; the end of the function sets it.
+        let was_on_top = std::mem::take(&mut self.top_touch);
         let Some(food) = self.food.as_ref() else {
             self.food_touch = false;
             return None;
@@ -362,7 +367,12 @@ impl Scene {
         }
         let Some(sec) = food
             .section(p.x)
-            .filter(|_| p.x < food.x_max - 0.001 || self.crack.is_some())
+            // The last millimetre belongs to the end face for a knife arriving there, but a knife
+            // already resting on the top keeps it until it slides off the end: dropping the top under
+            // a resting edge would let it sink into the food and meet it again as a strike.
+            .filter(|_| {
+                p.x < food.x_max - 0.001 || self.crack.is_some() || (was_on_top && p.x < food.x_max)
+            })
         else {
             self.food_touch = false;
             if self.crack.is_some_and(|c| (c.x - p.x).abs() > 0.002) {
@@ -506,6 +516,7 @@ impl Scene {
             }
         }
         self.food_touch = touching;
+        self.top_touch = touching;
         if touching {
             self.knife_report.contact_xy = [p.x, food.y];
         }
@@ -524,6 +535,8 @@ impl Scene {
             }
             self.crack = None;
             self.ruptured = false;
+            // The edge is in the kerf now, beside the new end face, not on a top.
+            self.top_touch = false;
             self.knife_report.separated = true;
         }
         if touching { Some(cf) } else { None }

@@ -429,3 +429,50 @@ fn watermelon_needs_sawing() {
     assert!(push.slices.is_empty());
     assert_eq!(saw.slices.len(), 1);
 }
+
+/// A knife resting on a frozen lemon's round end, pushed towards the tip by the slope, keeps the top
+/// under its edge until it slides off: the contact has no gap at the end face where the edge could sink
+/// in and strike the ice again (without that, this press measured period-mean strikes up to 420 N, in
+/// the cut tree 150 N every 12 ms, while the command asked for about 10 N).
+#[test]
+fn a_knife_pressing_at_a_round_end_does_not_hammer() {
+    let mut s = sim("lemon_frozen", 2, false);
+    let st = s.food_state().expect("food");
+    let ki = s.knife_arm();
+    let x_press = st.food.x_max - 0.0015;
+    let top = st.board_top + st.food.section(x_press).expect("section").top();
+    let mut obs = Observation::default();
+    s.observe(&mut obs).expect("observe");
+    let rot = obs.arms[ki].pose.rotation;
+    let holds: Vec<ArmCommand> = obs.arms.iter().map(|a| ArmCommand::hold(a.pose)).collect();
+    let start = obs.arms[ki].pose.translation.vector;
+    let above = nalgebra::Vector3::new(x_press, st.food.y, top + 0.01);
+    let mut peak: f64 = 0.0;
+    let mut touched = false;
+    while s.now() < 6.0 {
+        let t = s.now();
+        let mut p = if t < 2.0 {
+            start + (above - start) * (t / 2.0)
+        } else {
+            // Down at 1 cm/s to 15 mm below the top, sawing slowly across.
+            let mut p = above;
+            p.z -= (0.01 * (t - 2.0)).min(0.025);
+            p.y += 0.02 * (std::f64::consts::PI * (t - 2.0) / 2.0).sin();
+            p
+        };
+        p.x = p.x.min(x_press);
+        let mut cmds = holds.clone();
+        cmds[ki] = ArmCommand::hold(nalgebra::Isometry3::from_parts(p.into(), rot));
+        cmds[ki].stiffness[0] = 2000.0;
+        cmds[ki].stiffness[1] = 2000.0;
+        cmds[ki].stiffness[2] = 600.0;
+        s.step(&cmds).expect("step");
+        s.observe(&mut obs).expect("observe");
+        let f = s.true_contact_force(ki).unwrap_or_default().norm();
+        touched |= f > 3.0;
+        peak = peak.max(f);
+    }
+    eprintln!("peak period-mean contact force {peak:.1} N");
+    assert!(touched, "the knife never pressed on the lemon");
+    assert!(peak < 30.0, "the knife struck the lemon: {peak:.1} N");
+}
