@@ -6,13 +6,16 @@
 //!   the edge's line indentation (`k_ind·L_c·E*`), with Hunt–Crossley damping, skin friction and, on a
 //!   sloped top, a sideways push that makes the knife slip when the slope exceeds the skin friction.
 //! * Initiation (phase B): when `F_n/L_c ≥ BSI·R_s·g(ξ)`, `g(ξ) = 1/(1+ξ²)`, the skin pops and a crack
-//!   opens at the knife's x.
+//!   opens at the knife's x; `L_c` is at least the chord at the skin's thickness (the crack splits the
+//!   whole skin).
 //! * Cutting (phase C): the crack advances whenever the edge presses its bottom harder than
 //!   `R(v)·L_c·g(ξ)`; the edge drags `ξ·R·L_c/(1+ξ²)` along itself, the flanks rub with
 //!   `µ·c_w·E*·tanα·L_c·depth`. A rigid stone stops the crack.
 //! * When the crack reaches the bottom of the section the slice falls off: the food's cut end moves to
 //!   the crack and the slice's thickness is recorded.
-//! * Uncuttable foods simply never reach initiation within the arm's force budget: the knife stalls.
+//! * Uncuttable foods are those whose skin needs more than the arm's force budget to open, even with
+//!   the most sawing the model credits (ξ = 3): the knife stalls on top. Nothing reads the food file's
+//!   `cuttable` label; the tests hold the physics to it.
 
 use crate::arm::ContactForce;
 use crate::food::FoodInstance;
@@ -431,9 +434,16 @@ impl Scene {
             let mut f_el = k_eff * e;
             if !self.ruptured {
                 f_el += 2.0 * std::f64::consts::PI * food.membrane_tension * e;
-                let threshold = knife.bsi * food.skin_toughness * lc * g;
-                // An uncuttable food's rind never opens, whatever the force: the knife stays on top.
-                if f_el >= threshold && food.cuttable {
+                // The crack that opens the skin runs through the skin's whole thickness, so it is at
+                // least as long as the chord at that depth: a hard rind barely indented by the edge
+                // still has to be split along that length. Whether a food can be cut at all follows
+                // from this (its skin toughness against the force the arm can give), not from a label.
+                let lc_init = lc.max(
+                    sec.chord(food.skin_thickness.min(sec.height() - 1e-6))
+                        .min(y_overlap),
+                );
+                let threshold = knife.bsi * food.skin_toughness * lc_init * g;
+                if f_el >= threshold {
                     self.ruptured = true;
                     self.crack = Some(Crack {
                         x: p.x,

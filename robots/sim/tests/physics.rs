@@ -5,6 +5,7 @@ mod common;
 
 use common::{push_cut, push_cut_at, sim};
 use sous_api::{ArmCommand, Backend, ContactState, Observation};
+use sous_food::{FoodFile, Shape};
 use sous_sim::scripted::{CutPlan, run_plan};
 
 /// Peak knife–food force of a straight push cut (2000 N/m, setpoint up to 3 cm ahead: a 60 N budget)
@@ -475,4 +476,82 @@ fn a_knife_pressing_at_a_round_end_does_not_hammer() {
     eprintln!("peak period-mean contact force {peak:.1} N");
     assert!(touched, "the knife never pressed on the lemon");
     assert!(peak < 30.0, "the knife struck the lemon: {peak:.1} N");
+}
+
+/// The `cuttable` label of every food file agrees with its material: the skin of a cuttable food opens
+/// within the arm's force budget in every draw of its ranges, even with the bluntest knife and no help
+/// from sawing beyond the model's cap (ξ = 3); an uncuttable food's skin needs more than the budget in
+/// every draw, even with the sharpest knife and the most sawing. The physics never reads the label.
+#[test]
+fn the_cuttable_label_follows_from_the_material() {
+    let dir = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../foods");
+    let setup = sous_sim::SimSetup::from_file(&common::setup_path()).expect("setup");
+    let budget = setup.safety.max_force;
+    let [bsi_lo, bsi_hi] = setup.knife.sharpness_bsi;
+    // g(ξ) at the model's cap ξ = 3 (robots/sim/src/cutting.rs).
+    let g_saw = 1.0 / (1.0 + 9.0);
+    let mut checked = 0;
+    for entry in std::fs::read_dir(&dir).expect("foods/") {
+        let path = entry.expect("entry").path();
+        if path.extension().and_then(|e| e.to_str()) != Some("ron") {
+            continue;
+        }
+        let food = FoodFile::from_file(&path).expect("food file");
+        let m = &food.material;
+        // Width (mm) of the narrowest cross-section a 5 mm slice can start on, of the widest one, and
+        // whether the sections are rectangles.
+        let (w_lo, w_hi, block) = match food.shape {
+            Shape::Cylinder { diameter, .. } => (diameter.1, diameter.2, false),
+            Shape::Cone {
+                base_diameter,
+                tip_diameter,
+                ..
+            } => (tip_diameter.1, base_diameter.2, false),
+            Shape::Block { width, .. } => (width.1, width.2, true),
+            Shape::Ellipsoid { length, width, .. } => {
+                let a = length.1 / 2.0;
+                (
+                    width.1 * (1.0 - ((a - 5.0) / a).powi(2)).sqrt(),
+                    width.2,
+                    false,
+                )
+            }
+        };
+        let chord = |w_mm: f64, t_mm: f64| -> f64 {
+            let (r, t) = (w_mm / 2.0 / 1000.0, t_mm / 1000.0);
+            if block {
+                2.0 * r
+            } else {
+                2.0 * (2.0 * r * t - t * t).max(0.0).sqrt()
+            }
+        };
+        // Newtons to open the skin: the easiest draw with the sharpest knife and most sawing, and the
+        // hardest draw with the bluntest knife and no more than that sawing.
+        let easiest = bsi_lo * m.skin_toughness.1 * chord(w_lo, m.skin_thickness.1) * g_saw;
+        let hardest = bsi_hi * m.skin_toughness.2 * chord(w_hi, m.skin_thickness.2) * g_saw;
+        eprintln!(
+            "{:>16}: skin opens at {easiest:7.1}…{hardest:7.1} N, budget {budget} N, labelled {}",
+            food.name,
+            if food.cuttable {
+                "cuttable"
+            } else {
+                "uncuttable"
+            }
+        );
+        if food.cuttable {
+            assert!(
+                hardest < budget,
+                "{}: labelled cuttable, but its skin can need {hardest:.1} N",
+                food.name
+            );
+        } else {
+            assert!(
+                easiest > budget,
+                "{}: labelled uncuttable, but its skin can open at {easiest:.1} N",
+                food.name
+            );
+        }
+        checked += 1;
+    }
+    assert!(checked >= 20, "only {checked} food files found");
 }
