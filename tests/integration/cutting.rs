@@ -174,10 +174,16 @@ fn an_uncuttable_food_stops_with_a_clear_failure_below_the_safety_limit() {
 
 #[test]
 fn a_knife_that_comes_down_on_the_board_finds_the_food_again_and_retries() {
-    // Tofu is too soft to feel: the knife sinks through it onto the board. The tree takes its
-    // board-hit branch (relocate, retry) until it gives up with the reason.
-    let (report, _, started) =
-        run_tree("trees/cut.ron", "tofu", 1, &[("slices", "1")], |_, _, _| {});
+    // With a 5 N contact threshold tofu (about 0.2 N/mm) is too soft to feel: the knife sinks through
+    // it onto the board. The tree takes its board-hit branch (relocate, retry) until it gives up with
+    // the reason.
+    let (report, _, started) = run_tree(
+        "trees/cut.ron",
+        "tofu",
+        1,
+        &[("slices", "1"), ("contact_force", "5.0")],
+        |_, _, _| {},
+    );
     let relocations = started
         .iter()
         .filter(|p| p.contains("relocate/Sequence[0]"))
@@ -286,4 +292,41 @@ fn a_run_halted_while_slicing_ends_with_every_arm_holding_without_push() {
         last[1]
     );
     assert!(report.peak_force[0] < 50.0);
+}
+
+#[test]
+fn cut_ron_feels_tofu_and_cuts_it() {
+    // Tofu gives about 0.2 N/mm: the knife must feel it before its edge cuts into it, or it comes
+    // down on the board instead (the test above).
+    let (report, sim, _) = run_tree("trees/cut.ron", "tofu", 2, &[("slices", "1")], |_, _, _| {});
+    assert_eq!(report.status, RunStatus::Success, "{:?}", report.errors);
+    let slices = sim.ground_truth().unwrap().slices;
+    assert_eq!(slices.len(), 1, "{slices:?}");
+    assert!((slices[0] - 0.01).abs() <= 0.001, "{slices:?}");
+}
+
+#[test]
+fn the_tongs_find_the_top_of_a_tall_food_and_an_uncuttable_one_does_not_give() {
+    // A spaghetti squash stands 11–13 cm tall: the tongs start above the tallest food and feel their
+    // way down; the knife then presses on the rind, which does not open within the arm's budget.
+    let (report, sim, started) = run_tree(
+        "trees/cut.ron",
+        "spaghetti_squash",
+        1,
+        &[("slices", "1")],
+        |_, _, _| {},
+    );
+    assert_eq!(report.status, RunStatus::Failure);
+    let last = &report.errors.last().unwrap().1;
+    assert!(
+        last.contains("the food does not give"),
+        "{:?}",
+        report.errors
+    );
+    assert!(
+        started.iter().any(|p| p.ends_with("/press")),
+        "the knife never pressed: {started:#?}"
+    );
+    assert!(sim.ground_truth().unwrap().slices.is_empty());
+    assert!(report.safety_stops.is_empty());
 }

@@ -32,6 +32,8 @@ const C_W: f64 = 0.2;
 const LAMBDA_HC: f64 = 30.0;
 /// Friction of a food on the board [est, wet produce on wood].
 const FOOD_BOARD_FRICTION: f64 = 0.5;
+/// Thinnest slice (m) the edge can start: nearer the end it shaves the skin's edge and slides off.
+const MIN_SLICE: f64 = 0.002;
 /// Line-indentation factor k_ind [est].
 const K_IND: f64 = 1.0;
 
@@ -443,7 +445,10 @@ impl Scene {
                         .min(y_overlap),
                 );
                 let threshold = knife.bsi * food.skin_toughness * lc_init * g;
-                if f_el >= threshold {
+                // An edge within a sliver of the food's end shaves the skin's edge and slides off
+                // it; it cannot open a crack there (a sliver of rind is not a slice).
+                let over_food = food.x_max - p.x >= food.skin_thickness.min(MIN_SLICE);
+                if f_el >= threshold && over_food {
                     self.ruptured = true;
                     self.crack = Some(Crack {
                         x: p.x,

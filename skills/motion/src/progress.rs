@@ -79,7 +79,7 @@ impl Skill for Progress {
             let advance = s - s0;
             if advance < self.distance {
                 return Err(NodeError::new(format!(
-                    "the {} arm advanced only {} in {:.1} s of {}: it is not getting through",
+                    "the {} arm advanced only {} in {:.1} s of {}: the food does not give",
                     self.arm_name,
                     mm(advance.max(0.0)),
                     self.window,

@@ -611,7 +611,7 @@ fn progress_lets_a_moving_arm_be_and_fails_a_stalled_or_overloaded_one() {
     assert_eq!(stalled.status, RunStatus::Failure);
     assert_eq!(
         last_error(&stalled),
-        "the knife arm advanced only 0.0 mm in 0.5 s of cutting: it is not getting through"
+        "the knife arm advanced only 0.0 mm in 0.5 s of cutting: the food does not give"
     );
     assert!((stalled.cycles.last().unwrap().t - 0.5).abs() < 0.002);
     let hard = Wall {
