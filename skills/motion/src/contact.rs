@@ -13,10 +13,11 @@
 //! it follows the estimate's slow drift for as long as nothing touches the tool. What `store`
 //! keeps (with `store_at: "onset"`, the default) is the pose where the force began to rise, not where
 //! it crossed the threshold: against a soft food the tool sinks in millimetres before the threshold is
-//! reached, and the onset is where the food's surface is. The onset is found by fitting a line to the
-//! opposing force against the travel since the force left its noise band (a tenth of the threshold,
-//! at least 0.3 N) and taking where that line is zero; with too few samples on the ramp (a stiff
-//! surface) it is the last pose inside the noise band.
+//! reached, and the onset is where the food's surface is. The onset is the knee of a hinge (flat,
+//! then rising linearly) fitted to the opposing force against the travel over the last seconds of the
+//! move; without a usable fit it is the last pose inside the noise band (a tenth of the threshold, at
+//! least 0.3 N). Fitting where the force left that band instead put a soft food's surface a
+//! millimetre or two inside it: the baseline follows the first tenths of a newton of a slow rise.
 //!
 //! A `floor_key` names a stored pose (the board, found by an earlier contact): the skill fails as soon
 //! as the tool comes within `floor_margin` of that height, a virtual wall in the manner of
@@ -112,46 +113,97 @@ pub struct MoveUntilContact {
     rebased: bool,
     last_sample_t: f64,
     onset: Isometry3<f64>,
-    ramp: RampFit,
+    trace: ForceTrace,
     t0: f64,
     floor_z: Option<f64>,
 }
 
-/// Least-squares line of the opposing force against the travel, over the rise of a contact.
-#[derive(Debug, Clone, Copy, Default)]
-struct RampFit {
-    n: f64,
-    s: f64,
-    f: f64,
-    ss: f64,
-    sf: f64,
+/// Force samples the trace keeps: 4 s at the Panda's 100 Hz wrench estimate, more than a soft
+/// food's force takes to climb to a contact threshold at the slow speeds of a search.
+const TRACE: usize = 400;
+/// Fewest samples on each side of an onset for the fit to place it.
+const MIN_SIDE: usize = 3;
+
+/// The opposing force against the travel, one entry per force sample since the move reached constant
+/// speed (the newest [`TRACE`]), for finding where a contact began.
+#[derive(Debug, Clone)]
+struct ForceTrace {
+    travel: [f64; TRACE],
+    force: [f64; TRACE],
+    len: usize,
+    head: usize,
 }
 
-impl RampFit {
-    fn add(&mut self, s: f64, f: f64) {
-        self.n += 1.0;
-        self.s += s;
-        self.f += f;
-        self.ss += s * s;
-        self.sf += s * f;
+impl ForceTrace {
+    fn new() -> Self {
+        ForceTrace {
+            travel: [0.0; TRACE],
+            force: [0.0; TRACE],
+            len: 0,
+            head: 0,
+        }
     }
 
-    /// Travel at which the fitted force is zero, when the ramp has enough samples and rises.
-    fn zero_crossing(&self) -> Option<f64> {
-        if self.n < 5.0 {
+    fn clear(&mut self) {
+        self.len = 0;
+        self.head = 0;
+    }
+
+    fn push(&mut self, travel: f64, force: f64) {
+        self.travel[self.head] = travel;
+        self.force[self.head] = force;
+        self.head = (self.head + 1) % TRACE;
+        self.len = (self.len + 1).min(TRACE);
+    }
+
+    /// The `k`-th oldest entry.
+    fn at(&self, k: usize) -> (f64, f64) {
+        let i = (self.head + TRACE - self.len + k) % TRACE;
+        (self.travel[i], self.force[i])
+    }
+
+    /// The travel where the contact began: the knee of the hinge `f = b + k·max(0, s − s₀)` fitted
+    /// to the whole trace by least squares, `s₀` tried at every sample. Flat before, rising after:
+    /// the baseline comes from all the samples before the knee and the slope from all those after,
+    /// so neither the noise nor where the force happened to leave the noise band biases it.
+    fn onset(&self) -> Option<f64> {
+        let n = self.len;
+        if n < 2 * MIN_SIDE {
             return None;
         }
-        let den = self.n * self.ss - self.s * self.s;
-        if den <= 1e-18 {
-            return None;
+        let (mut sum_y, mut sum_yy) = (0.0, 0.0);
+        for k in 0..n {
+            let (_, y) = self.at(k);
+            sum_y += y;
+            sum_yy += y * y;
         }
-        let slope = (self.n * self.sf - self.s * self.f) / den;
-        if !(slope.is_finite() && slope > 0.0) {
-            return None;
+        let nf = n as f64;
+        let mut best: Option<(f64, f64)> = None;
+        for j in MIN_SIDE..n - MIN_SIDE {
+            let (s0, _) = self.at(j);
+            let (mut sh, mut shh, mut syh) = (0.0, 0.0, 0.0);
+            for k in j + 1..n {
+                let (s, y) = self.at(k);
+                let h = (s - s0).max(0.0);
+                sh += h;
+                shh += h * h;
+                syh += y * h;
+            }
+            let den = nf * shh - sh * sh;
+            if den <= 1e-18 {
+                continue;
+            }
+            let slope = (nf * syh - sh * sum_y) / den;
+            if !(slope.is_finite() && slope > 0.0) {
+                continue;
+            }
+            let base = (sum_y - slope * sh) / nf;
+            let sse = sum_yy - base * sum_y - slope * syh;
+            if best.is_none_or(|(e, _)| sse < e) {
+                best = Some((sse, s0));
+            }
         }
-        let mean_s = self.s / self.n;
-        let mean_f = self.f / self.n;
-        Some(mean_s - mean_f / slope)
+        best.map(|(_, s0)| s0)
     }
 }
 
@@ -173,14 +225,14 @@ impl MoveUntilContact {
         self.last_sample_t = state.wrench_t;
         if quiet {
             self.onset = state.pose;
-            self.ramp = RampFit::default();
             if self.rebased && new_sample {
                 // Follow the estimate's drift, so that the force of a soft contact is measured from
                 // the zero just before it, not from the start of a long move.
                 let alpha = (interval / BASELINE_TAU).min(1.0);
                 self.baseline += (state.wrench.force - self.baseline) * alpha;
             }
-        } else {
+        }
+        if self.rebased && new_sample {
             // The force sample is older than the pose: pair it with where the tool was when it was taken.
             let age = (ctx.obs.t - state.wrench_t).max(0.0);
             let speed =
@@ -188,7 +240,8 @@ impl MoveUntilContact {
             let travel = (state.pose.translation.vector - self.start.translation.vector)
                 .dot(&self.direction)
                 - speed * age;
-            self.ramp.add(travel, -self.direction.dot(&delta));
+            self.trace
+                .push(travel, -self.direction.dot(&state.wrench.force));
         }
         for axis in 0..3 {
             let thr = self.thresholds[axis];
@@ -204,17 +257,13 @@ impl MoveUntilContact {
 }
 
 impl MoveUntilContact {
-    /// Where the contact began: the fitted ramp's zero, which lies between the start and the contact
-    /// pose (before the last quiet pose, since the force rises from zero inside the noise band); the
-    /// last quiet pose when there is no usable fit.
+    /// Where the contact began: the knee of the force trace, which lies between the start and the
+    /// contact pose; the last pose inside the noise band when there is no usable fit.
     fn onset_pose(&self, contact: &Isometry3<f64>) -> Isometry3<f64> {
-        let along = |p: &Isometry3<f64>| {
-            (p.translation.vector - self.start.translation.vector).dot(&self.direction)
-        };
-        let (quiet, hit) = (along(&self.onset), along(contact));
-        match self.ramp.zero_crossing() {
+        let hit = (contact.translation.vector - self.start.translation.vector).dot(&self.direction);
+        match self.trace.onset() {
             Some(s0) if s0 >= 0.0 && s0 <= hit + 1e-9 => {
-                translated(&self.onset, self.direction * (s0 - quiet))
+                translated(contact, self.direction * (s0 - hit))
             }
             _ => self.onset,
         }
@@ -229,7 +278,7 @@ impl Skill for MoveUntilContact {
         self.rebased = false;
         self.last_sample_t = state.wrench_t;
         self.onset = state.pose;
-        self.ramp = RampFit::default();
+        self.trace.clear();
         self.t0 = ctx.t;
         self.floor_z = match self.floor {
             Some((key, margin)) => match ctx.blackboard.get(key) {
@@ -357,7 +406,7 @@ pub fn build(p: Params, ctx: &mut BuildContext<'_>) -> Result<MoveUntilContact, 
         rebased: false,
         last_sample_t: f64::NEG_INFINITY,
         onset: Isometry3::identity(),
-        ramp: RampFit::default(),
+        trace: ForceTrace::new(),
         t0: 0.0,
         floor_z: None,
     })

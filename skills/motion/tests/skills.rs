@@ -22,6 +22,8 @@ static COUNTER: AtomicUsize = AtomicUsize::new(0);
 struct Rig {
     inner: ScriptedBackend,
     info: BackendInfo,
+    /// Amplitude (N) of white noise on the knife's x force, as on a wrench estimate.
+    noise: f64,
 }
 
 impl Rig {
@@ -29,7 +31,11 @@ impl Rig {
         let inner = ScriptedBackend::bimanual();
         let mut info = inner.info().clone();
         info.capabilities.contact_flags = flags;
-        Rig { inner, info }
+        Rig {
+            inner,
+            info,
+            noise: 0.0,
+        }
     }
 }
 
@@ -41,7 +47,12 @@ impl Backend for Rig {
         self.inner.now()
     }
     fn observe(&mut self, out: &mut Observation) -> Result<(), BackendError> {
-        self.inner.observe(out)
+        self.inner.observe(out)?;
+        // Uniform in ±noise, a hash of the sample's time, so that each sample has its own.
+        let knife = &mut out.arms[0];
+        let u = ((knife.wrench_t * 1e3).sin() * 43758.5453).fract().abs();
+        knife.wrench.force.x += self.noise * (2.0 * u - 1.0);
+        Ok(())
     }
     fn step(&mut self, commands: &[ArmCommand]) -> Result<(), BackendError> {
         self.inner.step(commands)
@@ -61,9 +72,15 @@ struct Run {
     report: RunReport,
     cycles: Vec<Cycle>,
     food_held: Option<bool>,
+    /// The pose stored at `cut`, if any.
+    cut: Option<Vector3<f64>>,
 }
 
 fn run(root: &str, walls: &[Wall], flags: bool, max_time: f64) -> Run {
+    run_noisy(root, walls, flags, max_time, 0.0)
+}
+
+fn run_noisy(root: &str, walls: &[Wall], flags: bool, max_time: f64, noise: f64) -> Run {
     let mut registry = Registry::with_core();
     registry
         .add_package(
@@ -86,6 +103,7 @@ fn run(root: &str, walls: &[Wall], flags: bool, max_time: f64) -> Run {
     )
     .unwrap();
     let mut rig = Rig::new(flags);
+    rig.noise = noise;
     rig.inner.walls.extend_from_slice(walls);
     let info = rig.info().clone();
     let tree = load_tree(
@@ -126,12 +144,20 @@ fn run(root: &str, walls: &[Wall], flags: bool, max_time: f64) -> Run {
             Some(sous_api::Value::Bool(b)) => Some(*b),
             _ => None,
         });
+    let cut = ex
+        .blackboard()
+        .key("cut")
+        .and_then(|k| match ex.blackboard().get(k) {
+            Some(sous_api::Value::Pose(p)) => Some(p.translation.vector),
+            _ => None,
+        });
     let (report, _) = ex.into_report();
     Run {
         status,
         report,
         cycles,
         food_held,
+        cut,
     }
 }
 
@@ -234,6 +260,36 @@ fn move_until_contact_uses_the_robots_contact_flags_where_the_backend_has_them()
     assert_eq!(with.status, RunStatus::Success, "{:?}", with.report.errors);
     let without = run(tree, &[floor(0.27)], false, 10.0);
     assert_eq!(without.status, RunStatus::Failure);
+}
+
+#[test]
+fn the_onset_of_a_soft_contact_is_its_surface_through_a_noisy_force() {
+    // A soft food's end (0.15 N/mm, an old tomato's) met from the side at 10 mm/s through ±0.25 N
+    // of noise: the force wanders in and out of the 0.3 N noise band for millimetres, and the
+    // baseline follows it there, before the force clearly rises.
+    for (stiffness, noise) in [(150.0, 0.25), (150.0, 0.05), (2000.0, 0.1)] {
+        let wall = Wall {
+            arm: 0,
+            axis: 0,
+            position: 0.45,
+            sign: -1.0,
+            stiffness,
+        };
+        let r = run_noisy(
+            r#"Skill("move_until_contact", (direction: (-1.0, 0.0, 0.0), speed: 0.01, thresholds: (1.5, 0.0, 0.0), max_travel: 0.1, store: "cut"))"#,
+            &[wall],
+            false,
+            15.0,
+            noise,
+        );
+        assert_eq!(r.status, RunStatus::Success, "{}", last_error(&r));
+        let cut = r.cut.expect("the onset is stored");
+        assert!(
+            (cut.x - 0.45).abs() < 0.0003,
+            "{stiffness} N/m, ±{noise} N: onset at x {}",
+            cut.x
+        );
+    }
 }
 
 #[test]
