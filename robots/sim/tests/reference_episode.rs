@@ -1,7 +1,8 @@
-//! Two short scripted episodes against numbers recorded from an earlier build of the simulator
-//! (`fixtures/reference_episode.txt`): the audio of every microphone (RMS per window and runs of raw
-//! samples), both tool poses and both wrench estimates. A faster simulator must reproduce them up to
-//! floating-point noise; the tolerances are stated with each comparison.
+//! Two short scripted episodes against numbers recorded from the simulator before its audio synthesis
+//! and kinematics were rewritten for speed (`fixtures/reference_episode.txt`): the audio of every
+//! microphone (RMS per window and runs of raw samples), both tool poses and both wrench estimates. A
+//! faster simulator must reproduce them up to floating-point noise; the tolerances are stated with
+//! each comparison. (The rewrite keeps every operation and its order, so today they agree exactly.)
 //!
 //! To record the fixture again, on purpose only (after a change that is meant to alter the output):
 //! `SOUS_BLESS_REFERENCE=1 cargo test -p sous-sim --test reference_episode`.
@@ -110,6 +111,11 @@ fn record() -> Record {
     rec
 }
 
+/// Whether `name` holds audio samples, which are f32 and written as such.
+fn is_f32(name: &str) -> bool {
+    name.contains("_samples")
+}
+
 fn write(rec: &Record) -> String {
     let mut s = String::from(
         "# Reference episode of robots/sim/tests/reference_episode.rs: name, then its numbers.\n",
@@ -117,9 +123,8 @@ fn write(rec: &Record) -> String {
     for (k, v) in rec {
         let _ = write!(s, "{k}");
         for x in v {
-            // `{:?}` prints the shortest text that reads back as the same number; audio samples are
-            // f32, and so shorter.
-            if f64::from(*x as f32) == *x {
+            // `{:?}` prints the shortest text that reads back as the same number.
+            if is_f32(k) {
                 let _ = write!(s, " {:?}", *x as f32);
             } else {
                 let _ = write!(s, " {x:?}");
@@ -136,8 +141,16 @@ fn read(text: &str) -> Record {
         .map(|l| {
             let mut it = l.split_whitespace();
             let name = it.next().unwrap_or_default().to_string();
+            let f32s = is_f32(&name);
             let values = it
-                .map(|v| v.parse::<f64>().expect("a number in the fixture"))
+                .map(|v| {
+                    if f32s {
+                        v.parse::<f32>().map(f64::from)
+                    } else {
+                        v.parse::<f64>()
+                    }
+                    .expect("a number in the fixture")
+                })
                 .collect();
             (name, values)
         })
@@ -183,8 +196,9 @@ fn a_short_episode_reproduces_the_reference_numbers() {
             ));
             continue;
         }
-        // Tolerances of floating-point noise. Audio is 16-bit quantised f32: relative 1e-6 (below
-        // one step anywhere but at full scale). Poses in m and quaternion units: 1e-12 absolute.
+        // Tolerances of floating-point noise. Audio is 16-bit quantised f32: relative 1e-6, less than
+        // one step (1/32767) at any level, so every sample keeps its code and the RMS its digits.
+        // Poses in m and quaternion units: 1e-12 absolute.
         // Wrench (N, Nm), the summary (s, N, frames, m) and the periods per contact state: 1e-9
         // absolute plus 1e-12 relative.
         let tol = |w: f64| -> f64 {
@@ -198,7 +212,7 @@ fn a_short_episode_reproduces_the_reference_numbers() {
         };
         let (r, i, d) = worst(g, w, tol);
         println!("{k}: {} values, largest difference {d:e} (at {i})", w.len());
-        if !(r <= 1.0) {
+        if r > 1.0 || r.is_nan() {
             failures.push(format!(
                 "{k}[{i}]: got {}, reference {} (difference {d:e}, {r:.1}× the tolerance)",
                 g[i], w[i]
