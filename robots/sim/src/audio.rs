@@ -7,11 +7,22 @@
 //! clipping, 16-bit quantisation). Soft impacts last many milliseconds, so their energy sits below the
 //! high-pass and inside the motor hum, which is why they look like "in air"; board hits last a fraction
 //! of a millisecond and ring the board modes, loud on the under-board microphones.
+//!
+//! Synthesis runs in blocks of up to [`BLOCK`] frames (a 1 kHz control period is 44 or 45 frames at
+//! 44.1 kHz), in passes over the block: first the excitations and every draw from the noise stream,
+//! frame by frame in the order the model defines; then the motor noise of both arms; then the modal
+//! banks; then each channel's front end. Each pass is a short loop whose filter states stay in
+//! registers, and filters of the same kind run two at a time in lockstep (both arms' motor noise, two
+//! banks, two channels), which compiles to two-lane SIMD on any x86-64 (SSE2) or AArch64 core. A lane
+//! computes exactly the operations of a single filter in the same order, so the samples do not depend
+//! on the blocking or the pairing.
 
 use crate::cutting::{KNIFE_IMPACT_MASS, KnifeReport, TongReport};
 use crate::rng::Noise;
 use crate::setup::{EgoNoiseSetup, MicMount, MicSetup, Mode, SimSetup};
 use std::f64::consts::PI;
+use std::ops::{Add, Mul, Sub};
+use wide::{f64x2, f64x4};
 
 /// Output per N·ms of force impulse of one unit-gain mode [est, calibrated so that a 30 mm/s board hit
 /// nearly fills the under-board channels].
@@ -20,10 +31,75 @@ const MODE_SCALE: f64 = 0.02;
 const CRACKLE_SCALE: f64 = 0.1;
 /// Scraping excitation scale [est].
 const SCRAPE_SCALE: f64 = 0.06;
-/// Length of the under-board delay line (a power of two).
+/// Length of the under-board delay line: delays are shorter than it.
 const RING: usize = 128;
+/// The longest under-board delay (frames).
+const MAX_DELAY: usize = RING - 1;
 /// Bending-wave speed in the board, for the under-board delays (m/s) [est].
 const BOARD_WAVE_SPEED: f64 = 500.0;
+/// Most frames synthesised per pass (a longer control period is split into blocks).
+pub const BLOCK: usize = 64;
+
+/// Lanes computed in lockstep: `wide`'s portable SIMD vectors (SSE2 on x86-64, NEON on AArch64,
+/// plain arrays elsewhere) with the operators of `f64`, lane by lane, so that each lane does exactly
+/// the scalar arithmetic (no fused multiply-add, no reassociation).
+macro_rules! lanes {
+    ($name:ident, $simd:ty, $n:literal) => {
+        #[derive(Debug, Clone, Copy, Default, PartialEq)]
+        struct $name($simd);
+
+        impl $name {
+            #[inline(always)]
+            fn new(v: [f64; $n]) -> $name {
+                $name(<$simd>::new(v))
+            }
+
+            #[inline(always)]
+            fn splat(v: f64) -> $name {
+                $name(<$simd>::splat(v))
+            }
+
+            #[inline(always)]
+            fn lanes(&self) -> &[f64; $n] {
+                self.0.as_array()
+            }
+
+            #[inline(always)]
+            fn lanes_mut(&mut self) -> &mut [f64; $n] {
+                self.0.as_mut_array()
+            }
+        }
+
+        lanes!(@op $name, Add, add, +);
+        lanes!(@op $name, Sub, sub, -);
+        lanes!(@op $name, Mul, mul, *);
+    };
+    (@op $name:ident, $tr:ident, $f:ident, $op:tt) => {
+        impl $tr for $name {
+            type Output = $name;
+            #[inline(always)]
+            fn $f(self, o: $name) -> $name {
+                $name(self.0 $op o.0)
+            }
+        }
+        impl $tr<f64> for $name {
+            type Output = $name;
+            #[inline(always)]
+            fn $f(self, o: f64) -> $name {
+                self $op $name::splat(o)
+            }
+        }
+        impl $tr<$name> for f64 {
+            type Output = $name;
+            #[inline(always)]
+            fn $f(self, o: $name) -> $name {
+                $name::splat(self) $op o
+            }
+        }
+    };
+}
+lanes!(L2, f64x2, 2);
+lanes!(L4, f64x4, 4);
 
 #[derive(Debug, Clone, Copy)]
 struct Resonator {
@@ -49,8 +125,8 @@ impl Resonator {
 /// Most modes a bank holds (the setup file is checked against it).
 pub const MAX_MODES: usize = 8;
 
-/// A bank of two-pole resonators in fixed-size arrays, so that the per-sample update of all modes
-/// compiles to straight-line (vectorisable) code; unused slots have zero coefficients.
+/// A bank of two-pole resonators in fixed-size arrays; unused slots have zero coefficients. Its output
+/// is the sum of the modes as a balanced tree over the eight slots (see [`bank_kernel`]).
 #[derive(Debug, Clone)]
 struct ModalBank {
     modes: Vec<Mode>,
@@ -93,21 +169,6 @@ impl ModalBank {
         }
     }
 
-    #[inline]
-    fn tick(&mut self, x: f64) -> f64 {
-        let mut y = [0.0; MAX_MODES];
-        #[allow(
-            clippy::needless_range_loop,
-            reason = "five arrays indexed together, in lockstep"
-        )]
-        for i in 0..MAX_MODES {
-            y[i] = self.a1[i] * self.y1[i] + self.a2[i] * self.y2[i] + self.b[i] * x;
-        }
-        self.y2 = self.y1;
-        self.y1 = y;
-        ((y[0] + y[1]) + (y[2] + y[3])) + ((y[4] + y[5]) + (y[6] + y[7]))
-    }
-
     /// Whether the modes still ring above −140 dB (below that a period without excitation is skipped).
     fn ringing(&self) -> bool {
         self.y1
@@ -117,11 +178,75 @@ impl ModalBank {
     }
 }
 
+/// Runs four banks over a block, one per lane: lane `l` of `y[n]` is bank `l`'s output for lane `l`
+/// of `x[n]`. A bank that is not `on` keeps its state and gives zeros, as if it had been skipped.
+fn bank_quad(banks: &mut [ModalBank; 4], on: [bool; 4], x: &[L4], y: &mut [L4]) {
+    if on == [false; 4] {
+        y.fill(L4::default());
+        return;
+    }
+    // Only the slots some lane uses are computed: the others would add zeros.
+    let used = banks
+        .iter()
+        .zip(on)
+        .map(|(b, on)| if on { b.modes.len() } else { 0 })
+        .max()
+        .unwrap_or(0);
+    let kernel = match used {
+        0 => bank_kernel::<0>,
+        1 => bank_kernel::<1>,
+        2 => bank_kernel::<2>,
+        3 => bank_kernel::<3>,
+        4 => bank_kernel::<4>,
+        5 => bank_kernel::<5>,
+        6 => bank_kernel::<6>,
+        7 => bank_kernel::<7>,
+        _ => bank_kernel::<8>,
+    };
+    let kept: [_; 4] = std::array::from_fn(|l| (banks[l].y1, banks[l].y2));
+    kernel(banks, x, y);
+    for (l, (bank, (y1, y2))) in banks.iter_mut().zip(kept).enumerate() {
+        if !on[l] {
+            bank.y1 = y1;
+            bank.y2 = y2;
+            y.iter_mut().for_each(|y| y.lanes_mut()[l] = 0.0);
+        }
+    }
+}
+
+/// [`bank_quad`] with the first `M` slots computed.
+fn bank_kernel<const M: usize>(banks: &mut [ModalBank; 4], x: &[L4], y: &mut [L4]) {
+    let slot = |f: fn(&ModalBank) -> &[f64; MAX_MODES]| -> [L4; M] {
+        std::array::from_fn(|m| L4::new(std::array::from_fn(|l| f(&banks[l])[m])))
+    };
+    let (a1, a2, b) = (slot(|b| &b.a1), slot(|b| &b.a2), slot(|b| &b.b));
+    let (mut s1, mut s2) = (slot(|b| &b.y1), slot(|b| &b.y2));
+    for (x, y) in x.iter().zip(y.iter_mut()) {
+        // Slots beyond M are zero, exactly what a resonator with zero coefficients computes; the sum
+        // is the same balanced tree over eight slots whatever M.
+        let mut v = [L4::default(); MAX_MODES];
+        for m in 0..M {
+            v[m] = a1[m] * s1[m] + a2[m] * s2[m] + b[m] * *x;
+        }
+        s2 = s1;
+        s1.copy_from_slice(&v[..M]);
+        *y = ((v[0] + v[1]) + (v[2] + v[3])) + ((v[4] + v[5]) + (v[6] + v[7]));
+    }
+    for (l, bank) in banks.iter_mut().enumerate() {
+        for m in 0..M {
+            bank.y1[m] = s1[m].lanes()[l];
+            bank.y2[m] = s2[m].lanes()[l];
+        }
+    }
+}
+
+/// The piezo front end's second-order Butterworth high-pass, direct form I. Its numerator is
+/// `b0·[1, −2, 1]`: `b1 = −(1 + c)/a0` is exactly `−2·b0` and `b2` is `b0` (halving is exact), so
+/// `b2` is not stored.
 #[derive(Debug, Clone, Copy, Default)]
-struct Biquad {
+struct HighPass {
     b0: f64,
     b1: f64,
-    b2: f64,
     a1: f64,
     a2: f64,
     x1: f64,
@@ -130,47 +255,46 @@ struct Biquad {
     y2: f64,
 }
 
-impl Biquad {
-    fn highpass(fc: f64, fs: f64) -> Biquad {
+impl HighPass {
+    fn new(fc: f64, fs: f64) -> HighPass {
         let w = 2.0 * PI * fc / fs;
         let alpha = w.sin() / (2.0 * std::f64::consts::FRAC_1_SQRT_2);
         let c = w.cos();
         let a0 = 1.0 + alpha;
-        Biquad {
+        HighPass {
             b0: (1.0 + c) / 2.0 / a0,
             b1: -(1.0 + c) / a0,
-            b2: (1.0 + c) / 2.0 / a0,
             a1: -2.0 * c / a0,
             a2: (1.0 - alpha) / a0,
             ..Default::default()
         }
     }
+}
 
-    fn bandpass(fc: f64, q: f64, fs: f64) -> Biquad {
+/// The disc resonance: a constant-peak band-pass, direct form I, fed by the high-pass. Its numerator
+/// is `b0·[1, 0, −1]` (`b2 = −alpha/a0` is exactly `−b0`), and its input history is the high-pass's
+/// output history, so neither is stored.
+#[derive(Debug, Clone, Copy, Default)]
+struct Resonance {
+    b0: f64,
+    a1: f64,
+    a2: f64,
+    y1: f64,
+    y2: f64,
+}
+
+impl Resonance {
+    fn new(fc: f64, q: f64, fs: f64) -> Resonance {
         let w = 2.0 * PI * fc / fs;
         let alpha = w.sin() / (2.0 * q);
         let c = w.cos();
         let a0 = 1.0 + alpha;
-        Biquad {
+        Resonance {
             b0: alpha / a0,
-            b1: 0.0,
-            b2: -alpha / a0,
             a1: -2.0 * c / a0,
             a2: (1.0 - alpha) / a0,
             ..Default::default()
         }
-    }
-
-    #[inline]
-    fn tick(&mut self, x: f64) -> f64 {
-        let y = self.b0 * x + self.b1 * self.x1 + self.b2 * self.x2
-            - self.a1 * self.y1
-            - self.a2 * self.y2;
-        self.x2 = self.x1;
-        self.x1 = x;
-        self.y2 = self.y1;
-        self.y1 = y;
-        y
     }
 }
 
@@ -218,6 +342,8 @@ struct EgoNoise {
     amp_target: f64,
     lp: f64,
     level: f64,
+    /// The speed the rotation was last set for.
+    speed: f64,
 }
 
 impl EgoNoise {
@@ -232,58 +358,164 @@ impl EgoNoise {
             amp_target: cfg.idle * level,
             lp: 0.0,
             level,
+            speed: f64::NAN,
         }
     }
 
     fn set_speed(&mut self, speed: f64, fs: f64) {
-        let f0 = self.cfg.idle_hz + self.cfg.hz_per_rad_s * speed;
-        let w = 2.0 * PI * f0.min(fs / 10.0) / fs;
-        self.rot_c = w.cos();
-        self.rot_s = w.sin();
-        self.amp_target = (self.cfg.idle + self.cfg.per_speed * speed) * self.level;
+        // The rotation and level are functions of the speed alone: an arm holding its speed keeps them.
+        if speed != self.speed {
+            self.speed = speed;
+            let f0 = self.cfg.idle_hz + self.cfg.hz_per_rad_s * speed;
+            let w = 2.0 * PI * f0.min(fs / 10.0) / fs;
+            self.rot_c = w.cos();
+            self.rot_s = w.sin();
+            self.amp_target = (self.cfg.idle + self.cfg.per_speed * speed) * self.level;
+        }
         // Keep the phasor on the unit circle.
         let n = (self.c * self.c + self.s * self.s).sqrt();
         self.c /= n;
         self.s /= n;
     }
+}
 
-    #[inline]
-    fn tick(&mut self, rng: &mut Noise) -> f64 {
+/// Both arms' motor noise in lockstep: lane 0 the knife arm's, lane 1 the tong arm's.
+#[derive(Debug, Clone, Copy)]
+struct EgoPair {
+    rot_c: L2,
+    rot_s: L2,
+    target: L2,
+    c: L2,
+    s: L2,
+    amp: L2,
+    lp: L2,
+}
+
+impl EgoPair {
+    fn load(e: [&EgoNoise; 2]) -> EgoPair {
+        let lanes = |f: fn(&EgoNoise) -> f64| L2::new(e.map(f));
+        EgoPair {
+            rot_c: lanes(|e| e.rot_c),
+            rot_s: lanes(|e| e.rot_s),
+            target: lanes(|e| e.amp_target),
+            c: lanes(|e| e.c),
+            s: lanes(|e| e.s),
+            amp: lanes(|e| e.amp),
+            lp: lanes(|e| e.lp),
+        }
+    }
+
+    fn store(&self, e: [&mut EgoNoise; 2]) {
+        for (l, e) in e.into_iter().enumerate() {
+            e.c = self.c.lanes()[l];
+            e.s = self.s.lanes()[l];
+            e.amp = self.amp.lanes()[l];
+            e.lp = self.lp.lanes()[l];
+        }
+    }
+
+    /// One frame of both noises; `r` holds this frame's two uniform draws in [-1, 1).
+    #[inline(always)]
+    fn tick(&mut self, r: L2) -> L2 {
         let c = self.c * self.rot_c - self.s * self.rot_s;
         let s = self.s * self.rot_c + self.c * self.rot_s;
         self.c = c;
         self.s = s;
-        self.amp += (self.amp_target - self.amp) * 0.002;
+        self.amp = self.amp + (self.target - self.amp) * 0.002;
         let s2 = 2.0 * s * c;
         let s3 = s * (3.0 - 4.0 * s * s);
         let c2 = 1.0 - 2.0 * s * s;
         let s4 = 2.0 * s2 * c2;
-        self.lp += (rng.signed() - self.lp) * 0.25;
+        self.lp = self.lp + (r - self.lp) * 0.25;
         self.amp * (s + 0.6 * s2 + 0.35 * s3 + 0.25 * s4 + 0.5 * self.lp)
     }
 }
 
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 struct FrontEnd {
-    hp: Biquad,
-    res: Biquad,
+    hp: HighPass,
+    res: Resonance,
     gain: f64,
     floor: f64,
     hum: f64,
 }
 
-impl FrontEnd {
-    /// One sample; `noise` is uniform in [-1, 1).
-    #[inline]
-    fn tick(&mut self, x: f64, noise: f64, mains: f64) -> f32 {
-        let h = self.hp.tick(x);
-        let y = (h + 0.5 * self.res.tick(h)) * self.gain + self.floor * noise + self.hum * mains;
-        let y = y.clamp(-1.0, 1.0) * 32767.0;
+/// The filters of two channels' front ends over a block, in place (a lane per channel): the signal
+/// at each piezo in, high-passed, through the disc resonance and amplified out. Each product and sum
+/// is the general direct-form-I biquad's, in its order; what [`HighPass`] and [`Resonance`] leave out
+/// (a zero term, a repeated coefficient, a duplicated history) keeps the two channels' state and
+/// coefficients within the sixteen SSE2 registers.
+fn front_filters(fe: [&mut FrontEnd; 2], x: &mut [L2]) {
+    let lanes = |f: fn(&FrontEnd) -> f64| L2::new([f(fe[0]), f(fe[1])]);
+    let (hb0, hb1, ha1, ha2) = (
+        lanes(|f| f.hp.b0),
+        lanes(|f| f.hp.b1),
+        lanes(|f| f.hp.a1),
+        lanes(|f| f.hp.a2),
+    );
+    let (rb0, ra1, ra2) = (
+        lanes(|f| f.res.b0),
+        lanes(|f| f.res.a1),
+        lanes(|f| f.res.a2),
+    );
+    let gain = lanes(|f| f.gain);
+    let (mut x1, mut x2) = (lanes(|f| f.hp.x1), lanes(|f| f.hp.x2));
+    let (mut h1, mut h2) = (lanes(|f| f.hp.y1), lanes(|f| f.hp.y2));
+    let (mut r1, mut r2) = (lanes(|f| f.res.y1), lanes(|f| f.res.y2));
+    for x in x.iter_mut() {
+        let h = hb0 * *x + hb1 * x1 + hb0 * x2 - ha1 * h1 - ha2 * h2;
+        (x2, x1) = (x1, *x);
+        // b0·h + 0·h1 − b0·h2: the zero term adds ±0, and adding −(b0·h2) is subtracting b0·h2.
+        let r = rb0 * h - rb0 * h2 - ra1 * r1 - ra2 * r2;
+        (h2, h1) = (h1, h);
+        (r2, r1) = (r1, r);
+        *x = (h + 0.5 * r) * gain;
+    }
+    let [f0, f1] = fe;
+    for (l, f) in [f0, f1].into_iter().enumerate() {
+        (f.hp.x1, f.hp.x2) = (x1.lanes()[l], x2.lanes()[l]);
+        (f.hp.y1, f.hp.y2) = (h1.lanes()[l], h2.lanes()[l]);
+        (f.res.y1, f.res.y2) = (r1.lanes()[l], r2.lanes()[l]);
+    }
+}
+
+/// The converters of two channels over a block (a lane per channel): noise floor, mains hum,
+/// clipping and 16-bit steps, values in [-1, 1]; `noise` holds the two channels' noise-floor values
+/// of each frame (uniform in [-1, 1)) in half `half` of each entry, `mains` the hum.
+fn front_convert(
+    fe: [&FrontEnd; 2],
+    v: &[L2],
+    noise: &[[L2; 2]],
+    half: usize,
+    mains: &[f64],
+    out: &mut [[f32; 2]],
+) {
+    let floor = L2::new(fe.map(|f| f.floor));
+    let hum = L2::new(fe.map(|f| f.hum));
+    let (lo, hi) = (f64x2::splat(-1.0), f64x2::splat(1.0));
+    for (((v, noise), mains), out) in v.iter().zip(noise).zip(mains).zip(out.iter_mut()) {
+        let y = *v + floor * noise[half] + hum * *mains;
+        // `fast_clamp` is `f64::clamp` here, NaN passing through included.
+        let y = L2(y.0.fast_clamp(lo, hi)) * 32767.0;
         // 16-bit converter: round to the nearest step (adding and removing 1.5·2^52 rounds in the FPU
         // without a libm call).
         const MAGIC: f64 = 6_755_399_441_055_744.0;
-        (((y + MAGIC) - MAGIC) * (1.0 / 32767.0)) as f32
+        let q = ((y + MAGIC) - MAGIC) * (1.0 / 32767.0);
+        *out = q.lanes().map(|v| v as f32);
     }
+}
+
+/// The four 16-bit noise-floor values of one frame, uniform in [-1, 1), from one 64-bit draw: field
+/// `l` is channel `l`'s (mod 4), in pairs.
+#[inline]
+fn noise_floor(bits: u64) -> [L2; 2] {
+    // A 16-bit field k placed in the mantissa of 1.0 gives 1 + k/65536: twice that less 3 is exactly
+    // k·2/65536 − 1, without an integer conversion.
+    let one_plus = |k: u64| f64::from_bits(0x3FF0_0000_0000_0000 | ((k & 0xFFFF) << 36));
+    [
+        L2::new([one_plus(bits), one_plus(bits >> 16)]) * 2.0 - 3.0,
+        L2::new([one_plus(bits >> 32), one_plus(bits >> 48)]) * 2.0 - 3.0,
+    ]
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -318,51 +550,205 @@ pub struct AcousticInput {
     pub food_width: f64,
 }
 
-/// The four (or however many) contact microphones.
+/// Fracture crackle: bursts of alternating clicks at a rate set by the crack's growth.
+#[derive(Debug, Clone, Copy)]
+struct Crackle {
+    rate: f64,
+    /// `rate / fs`, the expected bursts per frame.
+    step: f64,
+    amp: f64,
+    wait: f64,
+    burst_left: usize,
+    burst_amp: f64,
+}
+
+impl Crackle {
+    fn active(&self) -> bool {
+        self.rate > 0.0 || self.burst_left > 0
+    }
+
+    #[inline]
+    fn tick(&mut self, rng: &mut Noise) -> f64 {
+        if self.burst_left > 0 {
+            self.burst_left -= 1;
+            self.burst_amp = -self.burst_amp * 0.6;
+            return self.burst_amp;
+        }
+        if self.rate <= 0.0 {
+            return 0.0;
+        }
+        self.wait -= self.step;
+        if self.wait > 0.0 {
+            return 0.0;
+        }
+        self.wait = rng.exponential();
+        // Power-law amplitudes p(A) ∝ A^-1.75 over two decades.
+        let u = rng.uniform();
+        let a = (1.0 - u * (1.0 - 0.01f64.powf(0.75)))
+            .powf(-1.0 / 0.75)
+            .min(100.0)
+            * 0.01;
+        self.burst_left = 1 + (rng.uniform() * 4.0) as usize;
+        self.burst_amp = self.amp * a * 10.0 * if rng.uniform() < 0.5 { 1.0 } else { -1.0 };
+        self.burst_amp
+    }
+}
+
+/// One block's intermediate signals, allocated once per engine.
 #[derive(Debug, Clone)]
-pub struct AudioEngine {
-    fs: f64,
-    sources: Vec<Source>,
-    fronts: Vec<FrontEnd>,
-    knife_bank: ModalBank,
-    tong_bank: ModalBank,
-    board_banks: Vec<ModalBank>,
-    knife_embedded_zeta: f64,
-    tong_grip_zeta: f64,
-    board_k: f64,
-    board_roughness: f64,
+struct Scratch {
+    knife_x: [f64; BLOCK],
+    crackle: [f64; BLOCK],
+    /// The two motor noises of each frame (knife arm, tong arm).
+    ego: [L2; BLOCK],
+    /// The four noise-floor values and the mains hum of each frame.
+    noise: [[L2; 2]; BLOCK],
+    mains: [f64; BLOCK],
+    /// The board's excitation: the [`MAX_DELAY`] frames before this block, then this block's.
+    board_x: [f64; MAX_DELAY + BLOCK],
+    /// Each bank's input and output: bank `k` is lane `k % 4` of entry `k / 4`.
+    bank_x: Vec<[L4; BLOCK]>,
+    bank_y: Vec<[L4; BLOCK]>,
+    /// Each channel's signal through its front-end filters: channel `c` is lane `c % 2` of entry
+    /// `c / 2`.
+    chan_x: Vec<[L2; BLOCK]>,
+    /// Each channel's samples, in lanes like `chan_x`.
+    chan_out: Vec<[[f32; 2]; BLOCK]>,
+}
+
+/// Index of the knife's bank in [`AudioEngine::banks`]; the tongs' is next, then the under-board ones.
+const KNIFE_BANK: usize = 0;
+/// Index of the tongs' bank.
+const TONG_BANK: usize = 1;
+/// Index of the first under-board bank.
+const BOARD_BANK: usize = 2;
+
+/// The sources of one control period and the states that run through it frame by frame: force
+/// pulses, crackle, scraping noise, the food-borne path to the tongs, both arms' motor noise and the
+/// mains hum.
+#[derive(Debug, Clone)]
+struct Excitation {
     knife_pulse: Pulse,
     board_pulse: Pulse,
     food_pulse: Pulse,
     tong_pulse: Pulse,
-    ring: Vec<f64>,
-    ring_pos: usize,
-    board_quiet_frames: usize,
-    board_delay: Vec<usize>,
-    board_gain: Vec<f64>,
-    ego_knife: EgoNoise,
-    ego_tong: EgoNoise,
+    crackle: Crackle,
+    /// Scraping level on the knife and on the board: (at the period's start, at its end).
     knife_scrape: (f64, f64),
     board_scrape: (f64, f64),
     scrape_lp_k: f64,
     scrape_lp_b: f64,
     scrape_coef_k: f64,
     scrape_coef_b: f64,
-    crackle_rate: f64,
-    crackle_amp: f64,
-    crackle_wait: f64,
-    burst_left: usize,
-    burst_amp: f64,
     food_lp: f64,
     food_lp_coef: f64,
     tong_coupling: f64,
-    tong_hum: f64,
+    ego_knife: EgoNoise,
+    ego_tong: EgoNoise,
     mains_c: f64,
     mains_s: f64,
     mains_rc: f64,
     mains_rs: f64,
+}
+
+impl Excitation {
+    /// Runs the frames from `first` (of `1 / inv` in this period) to `first + len`, drawing from `rng`
+    /// in the model's order, into `sc`: the knife's and tongs' bank inputs (lanes 0 and 1 of
+    /// `tool_x`), the knife's direct signal and crackle, the board's excitation, motor noises, noise
+    /// floors and hum.
+    fn run(&mut self, rng: &mut Noise, first: usize, inv: f64, len: usize, sc: &mut Scratch) {
+        let (k0, k1) = self.knife_scrape;
+        let (b0, b1) = self.board_scrape;
+        let Some(tool_x) = sc.bank_x.first_mut() else {
+            return;
+        };
+        // The states in locals for the loop (so that they live in registers), written back after.
+        let (mut knife_pulse, mut board_pulse) = (self.knife_pulse, self.board_pulse);
+        let (mut food_pulse, mut tong_pulse) = (self.food_pulse, self.tong_pulse);
+        let mut crackle_state = self.crackle;
+        let (mut lp_k, mut lp_b, mut food_lp) = (self.scrape_lp_k, self.scrape_lp_b, self.food_lp);
+        let (coef_k, coef_b, food_coef) =
+            (self.scrape_coef_k, self.scrape_coef_b, self.food_lp_coef);
+        let tong_coupling = self.tong_coupling;
+        let (mut mains_c, mut mains_s) = (self.mains_c, self.mains_s);
+        let (mains_rc, mains_rs) = (self.mains_rc, self.mains_rs);
+        let mut ego = EgoPair::load([&self.ego_knife, &self.ego_tong]);
+        let mut r = rng.clone();
+        #[allow(
+            clippy::needless_range_loop,
+            reason = "the frame's signals go to seven arrays indexed together, in lockstep"
+        )]
+        for i in 0..len.min(BLOCK) {
+            let a = ((first + i) as f64 + 1.0) * inv;
+            let ks = k0 + (k1 - k0) * a;
+            let bs = b0 + (b1 - b0) * a;
+            let crackle = crackle_state.tick(&mut r);
+            let mut knife_x = knife_pulse.tick() + crackle;
+            if ks > 0.0 {
+                lp_k += (r.signed() - lp_k) * coef_k;
+                knife_x += ks * lp_k;
+            }
+            let mut board_x = board_pulse.tick() + 0.2 * crackle;
+            if bs > 0.0 {
+                lp_b += (r.signed() - lp_b) * coef_b;
+                board_x += bs * lp_b;
+                knife_x += 0.5 * bs * lp_b;
+            }
+            let food_x = food_pulse.tick();
+            knife_x += food_x;
+            // The food rests on the board: a hard hit on it reaches the under-board microphones too.
+            board_x += 0.3 * food_x;
+            // Food-borne vibration reaches the tongs through a lossy path.
+            food_lp += (crackle + food_x - food_lp) * food_coef;
+            let tong_x = tong_pulse.tick() + tong_coupling * food_lp;
+            let tool = tool_x[i].lanes_mut();
+            tool[KNIFE_BANK] = knife_x;
+            tool[TONG_BANK] = tong_x;
+            sc.knife_x[i] = knife_x;
+            sc.crackle[i] = crackle;
+            sc.board_x[MAX_DELAY + i] = board_x;
+            // The knife arm's motor-noise draw comes first, then the tong arm's.
+            let r_knife = r.signed();
+            sc.ego[i] = ego.tick(L2::new([r_knife, r.signed()]));
+            let mc = mains_c * mains_rc - mains_s * mains_rs;
+            let ms = mains_s * mains_rc + mains_c * mains_rs;
+            (mains_c, mains_s) = (mc, ms);
+            sc.mains[i] = ms;
+            // One draw gives the four noise-floor values of this frame.
+            sc.noise[i] = noise_floor(r.next_u64());
+        }
+        *rng = r;
+        (self.knife_pulse, self.board_pulse) = (knife_pulse, board_pulse);
+        (self.food_pulse, self.tong_pulse) = (food_pulse, tong_pulse);
+        self.crackle = crackle_state;
+        (self.scrape_lp_k, self.scrape_lp_b, self.food_lp) = (lp_k, lp_b, food_lp);
+        (self.mains_c, self.mains_s) = (mains_c, mains_s);
+        ego.store([&mut self.ego_knife, &mut self.ego_tong]);
+    }
+}
+
+/// The four (or however many) contact microphones.
+#[derive(Debug, Clone)]
+pub struct AudioEngine {
+    fs: f64,
+    sources: Vec<Source>,
+    /// One front end per channel, then a silent one up to an even count (lanes).
+    fronts: Vec<FrontEnd>,
+    /// Knife, tongs, one bank per under-board microphone, then empty ones up to a multiple of four.
+    banks: Vec<ModalBank>,
+    knife_embedded_zeta: f64,
+    tong_grip_zeta: f64,
+    board_k: f64,
+    board_roughness: f64,
+    board_quiet_frames: usize,
+    board_delay: Vec<usize>,
+    board_gain: Vec<f64>,
+    exc: Excitation,
+    /// The loss factor `exc.food_lp_coef` was computed for.
+    food_lp_eta: f64,
+    tong_hum: f64,
     rng: Noise,
-    last_crackle: f64,
+    scratch: Box<Scratch>,
     /// Frames produced so far (per channel).
     pub frames: u64,
     frame_acc: f64,
@@ -379,13 +765,16 @@ impl AudioEngine {
         let fs = setup.audio_rate;
         let mut sources = Vec::new();
         let mut fronts = Vec::new();
-        let mut board_banks = Vec::new();
+        let mut banks = vec![
+            ModalBank::new(&setup.knife.modes, fs),
+            ModalBank::new(&setup.tongs.modes, fs),
+        ];
         for (i, m) in setup.mics.iter().enumerate() {
             let src = match m.mount {
                 MicMount::KnifeHandle => Source::Knife,
                 MicMount::Tong => Source::Tong,
                 MicMount::UnderBoard([x, y]) => {
-                    let index = board_banks.len();
+                    let index = banks.len() - BOARD_BANK;
                     // Each under-board position sees the board modes with its own mode shapes.
                     let modes: Vec<Mode> = setup
                         .board
@@ -400,58 +789,74 @@ impl AudioEngine {
                             }
                         })
                         .collect();
-                    board_banks.push(ModalBank::new(&modes, fs));
+                    banks.push(ModalBank::new(&modes, fs));
                     Source::Board { x, y, index }
                 }
             };
             sources.push(src);
             fronts.push(front_end(m, gains_db.get(i).copied().unwrap_or(0.0), fs));
         }
-        let n_board = board_banks.len();
+        let n_board = banks.len() - BOARD_BANK;
+        banks.resize(banks.len().next_multiple_of(4), ModalBank::new(&[], fs));
+        fronts.resize(fronts.len().next_multiple_of(2), FrontEnd::default());
         let w_mains = 2.0 * PI * 60.0 / fs;
+        let scratch = Box::new(Scratch {
+            knife_x: [0.0; BLOCK],
+            crackle: [0.0; BLOCK],
+            ego: [L2::default(); BLOCK],
+            noise: [[L2::default(); 2]; BLOCK],
+            mains: [0.0; BLOCK],
+            board_x: [0.0; MAX_DELAY + BLOCK],
+            bank_x: vec![[L4::default(); BLOCK]; banks.len() / 4],
+            bank_y: vec![[L4::default(); BLOCK]; banks.len() / 4],
+            chan_x: vec![[L2::default(); BLOCK]; fronts.len() / 2],
+            chan_out: vec![[[0.0; 2]; BLOCK]; fronts.len() / 2],
+        });
         AudioEngine {
             fs,
             sources,
             fronts,
-            knife_bank: ModalBank::new(&setup.knife.modes, fs),
-            tong_bank: ModalBank::new(&setup.tongs.modes, fs),
-            board_banks,
+            banks,
             knife_embedded_zeta: setup.knife.embedded_damping,
             tong_grip_zeta: setup.tongs.gripping_damping,
             board_k: setup.board.stiffness,
             board_roughness: setup.board.roughness,
-            knife_pulse: Pulse::default(),
-            board_pulse: Pulse::default(),
-            food_pulse: Pulse::default(),
-            tong_pulse: Pulse::default(),
-            ring: vec![0.0; RING],
-            ring_pos: 0,
             board_quiet_frames: 0,
             board_delay: vec![0; n_board],
             board_gain: vec![1.0; n_board],
-            ego_knife: EgoNoise::new(&setup.ego_noise, ego_levels[0]),
-            ego_tong: EgoNoise::new(&setup.ego_noise, ego_levels[1]),
-            knife_scrape: (0.0, 0.0),
-            board_scrape: (0.0, 0.0),
-            scrape_lp_k: 0.0,
-            scrape_lp_b: 0.0,
-            scrape_coef_k: 0.5,
-            scrape_coef_b: 0.5,
-            crackle_rate: 0.0,
-            crackle_amp: 0.0,
-            crackle_wait: 1.0,
-            burst_left: 0,
-            burst_amp: 0.0,
-            food_lp: 0.0,
-            food_lp_coef: 0.5,
-            tong_coupling: 0.05,
+            exc: Excitation {
+                knife_pulse: Pulse::default(),
+                board_pulse: Pulse::default(),
+                food_pulse: Pulse::default(),
+                tong_pulse: Pulse::default(),
+                crackle: Crackle {
+                    rate: 0.0,
+                    step: 0.0,
+                    amp: 0.0,
+                    wait: 1.0,
+                    burst_left: 0,
+                    burst_amp: 0.0,
+                },
+                knife_scrape: (0.0, 0.0),
+                board_scrape: (0.0, 0.0),
+                scrape_lp_k: 0.0,
+                scrape_lp_b: 0.0,
+                scrape_coef_k: 0.5,
+                scrape_coef_b: 0.5,
+                food_lp: 0.0,
+                food_lp_coef: 0.5,
+                tong_coupling: 0.05,
+                ego_knife: EgoNoise::new(&setup.ego_noise, ego_levels[0]),
+                ego_tong: EgoNoise::new(&setup.ego_noise, ego_levels[1]),
+                mains_c: 1.0,
+                mains_s: 0.0,
+                mains_rc: w_mains.cos(),
+                mains_rs: w_mains.sin(),
+            },
+            food_lp_eta: f64::NAN,
             tong_hum: 1.0,
-            mains_c: 1.0,
-            mains_s: 0.0,
-            mains_rc: w_mains.cos(),
-            mains_rs: w_mains.sin(),
             rng,
-            last_crackle: 0.0,
+            scratch,
             frames: 0,
             frame_acc: 0.0,
         }
@@ -470,125 +875,175 @@ impl AudioEngine {
         self.prepare(input);
         self.flush_denormals();
         let nch = self.sources.len();
-        out.reserve(frames * nch);
-        let inv = 1.0 / frames.max(1) as f64;
-        let (k0, k1) = self.knife_scrape;
-        let (b0, b1) = self.board_scrape;
+        let (k0, k1) = self.exc.knife_scrape;
+        let (b0, b1) = self.exc.board_scrape;
         // Banks with nothing to ring are skipped (most of the time in air): same output, less work.
-        let crackling = self.crackle_rate > 0.0 || self.burst_left > 0;
-        let pulses = self.knife_pulse.active() || self.food_pulse.active();
+        let crackling = self.exc.crackle.active();
+        let pulses = self.exc.knife_pulse.active() || self.exc.food_pulse.active();
         let knife_on = crackling
             || pulses
             || k0 > 0.0
             || k1 > 0.0
             || b0 > 0.0
             || b1 > 0.0
-            || self.knife_bank.ringing();
+            || self.banks[KNIFE_BANK].ringing();
         let board_in = crackling
-            || self.board_pulse.active()
-            || self.food_pulse.active()
+            || self.exc.board_pulse.active()
+            || self.exc.food_pulse.active()
             || b0 > 0.0
             || b1 > 0.0;
         if board_in {
             self.board_quiet_frames = 0;
         }
+        let boards = BOARD_BANK..BOARD_BANK + self.board_delay.len();
         let board_on =
-            self.board_quiet_frames < 2 * RING || self.board_banks.iter().any(ModalBank::ringing);
+            self.board_quiet_frames < 2 * RING || self.banks[boards].iter().any(ModalBank::ringing);
         let tong_on = crackling
-            || self.tong_pulse.active()
-            || self.food_pulse.active()
-            || self.food_lp.abs() > 1e-9
-            || self.tong_bank.ringing();
+            || self.exc.tong_pulse.active()
+            || self.exc.food_pulse.active()
+            || self.exc.food_lp.abs() > 1e-9
+            || self.banks[TONG_BANK].ringing();
         self.board_quiet_frames += frames;
-        for n in 0..frames {
-            let a = (n as f64 + 1.0) * inv;
-            let ks = k0 + (k1 - k0) * a;
-            let bs = b0 + (b1 - b0) * a;
-            let crackle = self.crackle();
-            self.last_crackle = crackle;
-            let mut knife_x = self.knife_pulse.tick() + crackle;
-            if ks > 0.0 {
-                self.scrape_lp_k += (self.rng.signed() - self.scrape_lp_k) * self.scrape_coef_k;
-                knife_x += ks * self.scrape_lp_k;
-            }
-            let mut board_x = self.board_pulse.tick() + 0.2 * crackle;
-            if bs > 0.0 {
-                self.scrape_lp_b += (self.rng.signed() - self.scrape_lp_b) * self.scrape_coef_b;
-                board_x += bs * self.scrape_lp_b;
-                knife_x += 0.5 * bs * self.scrape_lp_b;
-            }
-            let food_x = self.food_pulse.tick();
-            knife_x += food_x;
-            // The food rests on the board: a hard hit on it reaches the under-board microphones too.
-            board_x += 0.3 * food_x;
-            // Food-borne vibration reaches the tongs through a lossy path.
-            self.food_lp += (crackle + food_x - self.food_lp) * self.food_lp_coef;
-            let tong_x = self.tong_pulse.tick() + self.tong_coupling * self.food_lp;
-            let knife_y = if knife_on {
-                self.knife_bank.tick(knife_x)
-            } else {
-                0.0
-            };
-            let tong_y = if tong_on {
-                self.tong_bank.tick(tong_x)
-            } else {
-                0.0
-            };
-            self.ring[self.ring_pos] = board_x;
-            let ego_k = self.ego_knife.tick(&mut self.rng);
-            let ego_t = self.ego_tong.tick(&mut self.rng);
-            let mc = self.mains_c * self.mains_rc - self.mains_s * self.mains_rs;
-            let ms = self.mains_s * self.mains_rc + self.mains_c * self.mains_rs;
-            self.mains_c = mc;
-            self.mains_s = ms;
-            // One draw gives the four 16-bit noise-floor values of this frame.
-            let bits = self.rng.next_u64();
-            for ch in 0..nch {
-                let x = match self.sources[ch] {
-                    // Acoustic emission reaches the handle's piezo directly as well as through the modes.
-                    Source::Knife => knife_y + 0.05 * knife_x + self.last_crackle + ego_k,
-                    Source::Tong => tong_y + self.tong_hum * ego_t,
-                    Source::Board { index, .. } => {
-                        let d = self.board_delay[index];
-                        let pos = (self.ring_pos + RING - d) & (RING - 1);
-                        let xin = self.ring[pos] * self.board_gain[index];
-                        let b = if board_on {
-                            self.board_banks[index].tick(xin)
-                        } else {
-                            0.0
-                        };
-                        b + 0.03 * knife_y + 0.08 * (ego_k + ego_t)
-                    }
-                };
-                let r = ((bits >> ((ch & 3) * 16)) & 0xFFFF) as f64 * (2.0 / 65536.0) - 1.0;
-                let s = self.fronts[ch].tick(x, r, ms);
-                out.push(s);
-            }
-            self.ring_pos = (self.ring_pos + 1) & (RING - 1);
+        let start = out.len();
+        out.resize(start + frames * nch, 0.0);
+        let inv = 1.0 / frames.max(1) as f64;
+        for (b, block) in out[start..].chunks_mut(BLOCK * nch.max(1)).enumerate() {
+            self.render_block(b * BLOCK, inv, [knife_on, tong_on, board_on], block);
         }
         self.frames += frames as u64;
-        self.knife_scrape.0 = k1;
-        self.board_scrape.0 = b1;
-        let n = (self.mains_c * self.mains_c + self.mains_s * self.mains_s).sqrt();
-        self.mains_c /= n;
-        self.mains_s /= n;
+        self.exc.knife_scrape.0 = k1;
+        self.exc.board_scrape.0 = b1;
+        let n = (self.exc.mains_c * self.exc.mains_c + self.exc.mains_s * self.exc.mains_s).sqrt();
+        self.exc.mains_c /= n;
+        self.exc.mains_s /= n;
+    }
+
+    /// Synthesises the frames from `first` (of this period) into `out`, interleaved; `on` says which
+    /// banks ring this period (knife, tongs, board).
+    fn render_block(&mut self, first: usize, inv: f64, on: [bool; 3], out: &mut [f32]) {
+        let nch = self.sources.len();
+        let len = out.len().checked_div(nch).unwrap_or(0).min(BLOCK);
+        let sc = &mut *self.scratch;
+        // Excitations, motor noise and every noise draw, frame by frame.
+        self.exc.run(&mut self.rng, first, inv, len, sc);
+        // Under-board inputs: the board's excitation delayed by the bending wave's travel.
+        for (b, (&d, &g)) in self.board_delay.iter().zip(&self.board_gain).enumerate() {
+            let k = BOARD_BANK + b;
+            let from = MAX_DELAY - d.min(MAX_DELAY);
+            for (x, h) in sc.bank_x[k / 4][..len]
+                .iter_mut()
+                .zip(&sc.board_x[from..from + len])
+            {
+                x.lanes_mut()[k % 4] = *h * g;
+            }
+        }
+        // The banks, four at a time.
+        let [knife_on, tong_on, board_on] = on;
+        let n_banks = BOARD_BANK + self.board_delay.len();
+        let is_on = |k: usize| match k {
+            KNIFE_BANK => knife_on,
+            TONG_BANK => tong_on,
+            _ => board_on && k < n_banks,
+        };
+        for (q, ((banks, x), y)) in self
+            .banks
+            .chunks_exact_mut(4)
+            .zip(&sc.bank_x)
+            .zip(sc.bank_y.iter_mut())
+            .enumerate()
+        {
+            let Ok(banks) = <&mut [ModalBank; 4]>::try_from(banks) else {
+                continue;
+            };
+            let on = std::array::from_fn(|l| is_on(4 * q + l));
+            bank_quad(banks, on, &x[..len], &mut y[..len]);
+        }
+        // Each channel's signal at its piezo.
+        let bank_y = |k: usize| {
+            sc.bank_y[k / 4][..len]
+                .iter()
+                .map(move |y| y.lanes()[k % 4])
+        };
+        for (ch, src) in self.sources.iter().enumerate() {
+            let x = sc.chan_x[ch / 2][..len]
+                .iter_mut()
+                .map(|x| &mut x.lanes_mut()[ch % 2]);
+            match *src {
+                // Acoustic emission reaches the handle's piezo directly as well as through the modes.
+                Source::Knife => {
+                    for ((((x, ky), kx), c), e) in x
+                        .zip(bank_y(KNIFE_BANK))
+                        .zip(&sc.knife_x)
+                        .zip(&sc.crackle)
+                        .zip(&sc.ego)
+                    {
+                        *x = ky + 0.05 * kx + c + e.lanes()[0];
+                    }
+                }
+                Source::Tong => {
+                    for ((x, ty), e) in x.zip(bank_y(TONG_BANK)).zip(&sc.ego) {
+                        *x = ty + self.tong_hum * e.lanes()[1];
+                    }
+                }
+                Source::Board { index, .. } => {
+                    for (((x, b), ky), e) in x
+                        .zip(bank_y(BOARD_BANK + index))
+                        .zip(bank_y(KNIFE_BANK))
+                        .zip(&sc.ego)
+                    {
+                        let [ek, et] = *e.lanes();
+                        *x = b + 0.03 * ky + 0.08 * (ek + et);
+                    }
+                }
+            }
+        }
+        // The front ends, two channels at a time.
+        for (pair, ((fronts, x), y)) in self
+            .fronts
+            .chunks_exact_mut(2)
+            .zip(sc.chan_x.iter_mut())
+            .zip(sc.chan_out.iter_mut())
+            .enumerate()
+        {
+            let [f0, f1] = fronts else {
+                continue;
+            };
+            front_filters([&mut *f0, &mut *f1], &mut x[..len]);
+            front_convert(
+                [f0, f1],
+                &x[..len],
+                &sc.noise[..len],
+                pair % 2,
+                &sc.mains[..len],
+                &mut y[..len],
+            );
+        }
+        for (i, frame) in out.chunks_exact_mut(nch).enumerate() {
+            for (lanes, y) in frame.chunks_mut(2).zip(&sc.chan_out) {
+                match <&mut [f32; 2]>::try_from(&mut *lanes) {
+                    Ok(two) => *two = y[i],
+                    Err(_) => lanes.copy_from_slice(&y[i][..lanes.len()]),
+                }
+            }
+        }
+        sc.board_x.copy_within(len..len + MAX_DELAY, 0);
     }
 
     fn prepare(&mut self, input: &AcousticInput) {
         let fs = self.fs;
         let k = &input.knife;
-        self.knife_bank.set_damping(if k.embedded || k.side {
+        self.banks[KNIFE_BANK].set_damping(if k.embedded || k.side {
             Some(self.knife_embedded_zeta)
         } else {
             None
         });
         let holding = input.tong.holding;
-        self.tong_bank.set_damping(if holding {
+        self.banks[TONG_BANK].set_damping(if holding {
             Some(self.tong_grip_zeta)
         } else {
             None
         });
-        self.tong_coupling = if holding { 1.0 } else { 0.02 };
+        self.exc.tong_coupling = if holding { 1.0 } else { 0.02 };
         // Gripping food damps the tongs' motor vibration, the more the lossier the food (the paper's
         // reason why the tong microphone tells foods apart best).
         self.tong_hum = if holding {
@@ -601,14 +1056,20 @@ impl AudioEngine {
         if k.board_impact > 1e-4 {
             let tc = PI * (m / self.board_k).sqrt();
             let f = k.board_impact * (self.board_k * m).sqrt();
-            self.knife_pulse.start(tc, f * MODE_SCALE / fs * 1e3, fs);
-            self.board_pulse.start(tc, f * MODE_SCALE / fs * 1e3, fs);
+            self.exc
+                .knife_pulse
+                .start(tc, f * MODE_SCALE / fs * 1e3, fs);
+            self.exc
+                .board_pulse
+                .start(tc, f * MODE_SCALE / fs * 1e3, fs);
         }
         if input.tong.board_impact > 1e-4 {
             let tc = PI * (0.3 / self.board_k).sqrt();
             let f = input.tong.board_impact * (self.board_k * 0.3).sqrt();
-            self.tong_pulse.start(tc, f * MODE_SCALE / fs * 1e3, fs);
-            self.board_pulse.start(tc, f * MODE_SCALE / fs * 1e3, fs);
+            self.exc.tong_pulse.start(tc, f * MODE_SCALE / fs * 1e3, fs);
+            self.exc
+                .board_pulse
+                .start(tc, f * MODE_SCALE / fs * 1e3, fs);
         }
         let eta = input.food_loss;
         if k.food_impact > 1e-4 && input.food_e_star > 0.0 {
@@ -616,11 +1077,12 @@ impl AudioEngine {
             let kf = input.food_e_star * input.food_width.clamp(0.01, 0.06) * (1.0 - eta).powi(2);
             let tc = PI * (m / kf).sqrt();
             let f = k.food_impact * (kf * m).sqrt() * (1.0 - eta);
-            self.food_pulse.start(tc, f * MODE_SCALE / fs * 1e3, fs);
+            self.exc.food_pulse.start(tc, f * MODE_SCALE / fs * 1e3, fs);
         }
         if k.pop > 0.0 {
             // The skin pop: the stored indentation force drops within a millisecond or so.
-            self.food_pulse
+            self.exc
+                .food_pulse
                 .start(8e-4, k.pop * 0.1 * MODE_SCALE / fs * 1e3, fs);
         }
         // Scraping: level ∝ F^0.75 · v^0.75 · roughness.
@@ -634,7 +1096,7 @@ impl AudioEngine {
         } else {
             0.0
         };
-        self.knife_scrape.1 = (skin + flank) * SCRAPE_SCALE / fs * 1e3;
+        self.exc.knife_scrape.1 = (skin + flank) * SCRAPE_SCALE / fs * 1e3;
         let board = if k.board_slip > 1e-3 && k.board_normal > 0.0 {
             self.board_roughness * k.board_normal.powf(0.75) * (k.board_slip / 0.02).powf(0.75)
         } else {
@@ -642,89 +1104,58 @@ impl AudioEngine {
         };
         // [est] The board's roughness noise is scaled down against the skin's so that a 10 N scrape
         // stays below clipping on the nearer under-board microphone.
-        self.board_scrape.1 = 0.3 * board * SCRAPE_SCALE / fs * 1e3;
+        self.exc.board_scrape.1 = 0.3 * board * SCRAPE_SCALE / fs * 1e3;
         let cutoff = |v: f64, l: f64| {
             let fc = (v / l).clamp(300.0, fs / 4.0);
             1.0 - (-2.0 * PI * fc / fs).exp()
         };
-        self.scrape_coef_k = cutoff(k.food_slip.max(k.crack_speed), 2e-6);
-        self.scrape_coef_b = cutoff(k.board_slip, 1e-6);
+        self.exc.scrape_coef_k = cutoff(k.food_slip.max(k.crack_speed), 2e-6);
+        self.exc.scrape_coef_b = cutoff(k.board_slip, 1e-6);
         // Fracture crackle: rate ∝ c·(dA/dt)/A_cell, amplitude ∝ √(R·A_cell)·√E.
         let a_cell = 4e-8;
-        self.crackle_rate = input.food_crispness * 0.03 * k.crack_rate / a_cell;
-        self.crackle_amp =
+        self.exc.crackle.rate = input.food_crispness * 0.03 * k.crack_rate / a_cell;
+        self.exc.crackle.step = self.exc.crackle.rate / fs;
+        self.exc.crackle.amp =
             CRACKLE_SCALE * (input.food_toughness * a_cell).sqrt() * input.food_e_star.sqrt() * 1e3
                 / fs;
-        let fc = 8000.0 * (0.1 / eta.max(0.02)).min(1.0);
-        self.food_lp_coef = 1.0 - (-2.0 * PI * fc / fs).exp();
+        if eta != self.food_lp_eta {
+            self.food_lp_eta = eta;
+            let fc = 8000.0 * (0.1 / eta.max(0.02)).min(1.0);
+            self.exc.food_lp_coef = 1.0 - (-2.0 * PI * fc / fs).exp();
+        }
         // Under-board paths from the contact point.
         let [cx, cy] = k.contact_xy;
         for src in &self.sources {
             if let Source::Board { x, y, index } = *src {
                 let r = ((x - cx).powi(2) + (y - cy).powi(2)).sqrt();
                 self.board_delay[index] =
-                    ((r / BOARD_WAVE_SPEED * fs).round() as usize).min(self.ring.len() - 1);
+                    ((r / BOARD_WAVE_SPEED * fs).round() as usize).min(MAX_DELAY);
                 self.board_gain[index] = (0.15 / r.max(0.05)).min(3.0);
             }
         }
-        self.ego_knife.set_speed(input.knife_arm_speed, fs);
-        self.ego_tong.set_speed(input.tong_arm_speed, fs);
+        self.exc.ego_knife.set_speed(input.knife_arm_speed, fs);
+        self.exc.ego_tong.set_speed(input.tong_arm_speed, fs);
     }
 
     /// Decaying filter states would end up subnormal, which costs a hundred cycles per operation:
     /// values far below the 16-bit output's resolution are set to zero once per period.
     fn flush_denormals(&mut self) {
-        let tiny = |v: &mut f64| {
-            if v.abs() < 1e-30 {
-                *v = 0.0;
-            }
-        };
-        tiny(&mut self.food_lp);
-        tiny(&mut self.scrape_lp_k);
-        tiny(&mut self.scrape_lp_b);
-        for bank in std::iter::once(&mut self.knife_bank)
-            .chain(std::iter::once(&mut self.tong_bank))
-            .chain(self.board_banks.iter_mut())
-        {
+        // A select rather than a branch: the loops below compile to SIMD compares and masks.
+        let tiny = |v: &mut f64| *v = if v.abs() < 1e-30 { 0.0 } else { *v };
+        tiny(&mut self.exc.food_lp);
+        tiny(&mut self.exc.scrape_lp_k);
+        tiny(&mut self.exc.scrape_lp_b);
+        for bank in &mut self.banks {
             bank.y1.iter_mut().chain(bank.y2.iter_mut()).for_each(tiny);
         }
-        for r in &mut self.ring {
-            tiny(r);
-        }
-    }
-
-    #[inline]
-    fn crackle(&mut self) -> f64 {
-        if self.burst_left > 0 {
-            self.burst_left -= 1;
-            self.burst_amp = -self.burst_amp * 0.6;
-            return self.burst_amp;
-        }
-        if self.crackle_rate <= 0.0 {
-            return 0.0;
-        }
-        self.crackle_wait -= self.crackle_rate / self.fs;
-        if self.crackle_wait > 0.0 {
-            return 0.0;
-        }
-        self.crackle_wait = self.rng.exponential();
-        // Power-law amplitudes p(A) ∝ A^-1.75 over two decades.
-        let u = self.rng.uniform();
-        let a = (1.0 - u * (1.0 - 0.01f64.powf(0.75)))
-            .powf(-1.0 / 0.75)
-            .min(100.0)
-            * 0.01;
-        self.burst_left = 1 + (self.rng.uniform() * 4.0) as usize;
-        self.burst_amp =
-            self.crackle_amp * a * 10.0 * if self.rng.uniform() < 0.5 { 1.0 } else { -1.0 };
-        self.burst_amp
+        self.scratch.board_x[..MAX_DELAY].iter_mut().for_each(tiny);
     }
 }
 
 fn front_end(m: &MicSetup, extra_db: f64, fs: f64) -> FrontEnd {
     FrontEnd {
-        hp: Biquad::highpass(m.highpass_hz, fs),
-        res: Biquad::bandpass(m.resonance_hz, 8.0, fs),
+        hp: HighPass::new(m.highpass_hz, fs),
+        res: Resonance::new(m.resonance_hz, 8.0, fs),
         gain: 10f64.powf((m.gain_db + extra_db) / 20.0),
         floor: 10f64.powf(m.noise_floor_dbfs / 20.0) * 3f64.sqrt(),
         hum: 10f64.powf((m.noise_floor_dbfs - 6.0) / 20.0),
