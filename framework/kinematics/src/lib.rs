@@ -124,16 +124,15 @@ pub struct ChainJoint {
 }
 
 impl ChainJoint {
-    fn motion(&self, q: f64) -> Isometry3<f64> {
+    /// `t` followed by this joint's motion at `q`. A revolute joint turns `t` without moving its
+    /// origin, so only the rotations are composed: composing the whole transform would add the
+    /// rotated zero offset, which changes nothing but the sign of a zero.
+    fn apply_motion(&self, t: &mut Isometry3<f64>, q: f64) {
         match self.kind {
-            JointKind::Revolute | JointKind::Continuous => Isometry3::from_parts(
-                Translation3::identity(),
-                UnitQuaternion::from_axis_angle(&self.axis, q),
-            ),
-            JointKind::Prismatic => Isometry3::from_parts(
-                Translation3::from(self.axis.into_inner() * q),
-                UnitQuaternion::identity(),
-            ),
+            JointKind::Revolute | JointKind::Continuous => {
+                t.rotation *= UnitQuaternion::from_axis_angle(&self.axis, q);
+            }
+            JointKind::Prismatic => *t *= Translation3::from(self.axis.into_inner() * q),
         }
     }
 }
@@ -842,39 +841,16 @@ impl Chain {
         self.check(q)?;
         let mut t = Isometry3::identity();
         for (j, &qi) in self.joints.iter().zip(q) {
-            t = t * j.origin * j.motion(qi);
+            t *= j.origin;
+            j.apply_motion(&mut t, qi);
         }
         Ok(t * self.tip_offset)
     }
 
     /// Tip pose and geometric Jacobian (6 × dof, base frame, linear rows first, at the tip origin).
     pub fn fk_jacobian(&self, q: &[f64]) -> Result<(Isometry3<f64>, Matrix6xX<f64>), KinError> {
-        self.check(q)?;
-        let n = self.joints.len();
-        let mut frames: Vec<(Vector3<f64>, Vector3<f64>, JointKind)> = Vec::with_capacity(n);
-        let mut t = Isometry3::identity();
-        for (j, &qi) in self.joints.iter().zip(q) {
-            t *= j.origin;
-            frames.push((
-                t.translation.vector,
-                t.rotation * j.axis.into_inner(),
-                j.kind,
-            ));
-            t *= j.motion(qi);
-        }
-        let tip = t * self.tip_offset;
-        let p = tip.translation.vector;
-        let mut jac = Matrix6xX::zeros(n);
-        for (i, (o, z, kind)) in frames.iter().enumerate() {
-            let col: Vector6<f64> = match kind {
-                JointKind::Revolute | JointKind::Continuous => {
-                    let v = z.cross(&(p - o));
-                    Vector6::new(v.x, v.y, v.z, z.x, z.y, z.z)
-                }
-                JointKind::Prismatic => Vector6::new(z.x, z.y, z.z, 0.0, 0.0, 0.0),
-            };
-            jac.set_column(i, &col);
-        }
+        let mut jac = Matrix6xX::zeros(self.joints.len());
+        let tip = self.fk_jacobian_into(q, &mut jac)?;
         Ok((tip, jac))
     }
 
@@ -890,22 +866,30 @@ impl Chain {
         if jac.ncols() != n {
             *jac = Matrix6xX::zeros(n);
         }
-        let tip = self.fk(q)?;
-        let p = tip.translation.vector;
+        // One pass down the chain (one sine and cosine per joint): each column first holds its joint's
+        // origin (linear rows) and axis (angular rows), and the linear rows become `z × (p − o)` once
+        // the tip `p` is known. The products are those of `fk`, in the same order.
         let mut t = Isometry3::identity();
         for (i, (j, &qi)) in self.joints.iter().zip(q).enumerate() {
             t *= j.origin;
             let o = t.translation.vector;
             let z = t.rotation * j.axis.into_inner();
-            let col: Vector6<f64> = match j.kind {
-                JointKind::Revolute | JointKind::Continuous => {
-                    let v = z.cross(&(p - o));
-                    Vector6::new(v.x, v.y, v.z, z.x, z.y, z.z)
+            jac.set_column(i, &Vector6::new(o.x, o.y, o.z, z.x, z.y, z.z));
+            j.apply_motion(&mut t, qi);
+        }
+        let tip = t * self.tip_offset;
+        let p = tip.translation.vector;
+        for (j, mut col) in self.joints.iter().zip(jac.column_iter_mut()) {
+            let o = Vector3::new(col[0], col[1], col[2]);
+            let z = Vector3::new(col[3], col[4], col[5]);
+            let lin = match j.kind {
+                JointKind::Revolute | JointKind::Continuous => z.cross(&(p - o)),
+                JointKind::Prismatic => {
+                    col.fixed_rows_mut::<3>(3).fill(0.0);
+                    z
                 }
-                JointKind::Prismatic => Vector6::new(z.x, z.y, z.z, 0.0, 0.0, 0.0),
             };
-            jac.set_column(i, &col);
-            t *= j.motion(qi);
+            col.fixed_rows_mut::<3>(0).copy_from(&lin);
         }
         Ok(tip)
     }

@@ -121,13 +121,14 @@ impl ArmSim {
         let v_start = Vector3::new(self.twist[0], self.twist[1], self.twist[2]);
         let mut v = v_start;
         let mut s = Vector3::zeros();
+        // The damping of the commanded stiffness is the same in every sub-step.
+        let d: [f64; 3] = std::array::from_fn(|i| 2.0 * zeta * k[i].sqrt());
         for _ in 0..substeps {
             let x = x0 + s;
             let c = contact(x, v, h);
             for i in 0..3 {
-                let d = 2.0 * zeta * k[i].sqrt();
                 let f = k[i] * (xt[i] - x[i]) + cmd.feedforward.force[i] + c.force[i];
-                v[i] = (self.mass * v[i] + h * f) / (self.mass + h * (d + c.damping[i]));
+                v[i] = (self.mass * v[i] + h * f) / (self.mass + h * (d[i] + c.damping[i]));
             }
             s += v * h;
         }
