@@ -9,13 +9,13 @@
 //! of a millisecond and ring the board modes, loud on the under-board microphones.
 //!
 //! Synthesis runs in blocks of up to [`BLOCK`] frames (a 1 kHz control period is 44 or 45 frames at
-//! 44.1 kHz), in passes over the block: first the excitations and every draw from the noise stream,
-//! frame by frame in the order the model defines; then the motor noise of both arms; then the modal
-//! banks; then each channel's front end. Each pass is a short loop whose filter states stay in
-//! registers, and filters of the same kind run two at a time in lockstep (both arms' motor noise, two
-//! banks, two channels), which compiles to two-lane SIMD on any x86-64 (SSE2) or AArch64 core. A lane
-//! computes exactly the operations of a single filter in the same order, so the samples do not depend
-//! on the blocking or the pairing.
+//! 44.1 kHz), in passes over the block: first the excitations, both arms' motor noise and every draw
+//! from the noise stream, frame by frame in the order the model defines; then the modal banks; then
+//! each channel's front end. Each pass is a short loop whose filter states stay in registers, and
+//! filters of the same kind run in lockstep, a lane each (both arms' motor noise, four banks, four
+//! channels), which compiles to SIMD on any x86-64 (SSE2) or AArch64 core. A lane computes exactly
+//! the operations of a single filter in the same order, so the samples do not depend on the blocking
+//! or the grouping.
 
 use crate::cutting::{KNIFE_IMPACT_MASS, KnifeReport, TongReport};
 use crate::rng::Noise;
@@ -65,6 +65,7 @@ macro_rules! lanes {
             }
 
             #[inline(always)]
+            #[allow(dead_code, reason = "not every lane width writes single lanes")]
             fn lanes_mut(&mut self) -> &mut [f64; $n] {
                 self.0.as_mut_array()
             }
@@ -440,13 +441,14 @@ struct FrontEnd {
     hum: f64,
 }
 
-/// The filters of two channels' front ends over a block, in place (a lane per channel): the signal
+/// The filters of four channels' front ends over a block, in place (a lane per channel): the signal
 /// at each piezo in, high-passed, through the disc resonance and amplified out. Each product and sum
 /// is the general direct-form-I biquad's, in its order; what [`HighPass`] and [`Resonance`] leave out
-/// (a zero term, a repeated coefficient, a duplicated history) keeps the two channels' state and
-/// coefficients within the sixteen SSE2 registers.
-fn front_filters(fe: [&mut FrontEnd; 2], x: &mut [L2]) {
-    let lanes = |f: fn(&FrontEnd) -> f64| L2::new([f(fe[0]), f(fe[1])]);
+/// (a zero term, a repeated coefficient, a duplicated history) is work saved. The two filters are
+/// recursive, so a frame waits for the one before: four channels in one loop (two SSE2 pairs, or one
+/// AVX vector) keep the core busy while it waits.
+fn front_filters(fe: [&mut FrontEnd; 4], x: &mut [L4]) {
+    let lanes = |f: fn(&FrontEnd) -> f64| L4::new(std::array::from_fn(|l| f(fe[l])));
     let (hb0, hb1, ha1, ha2) = (
         lanes(|f| f.hp.b0),
         lanes(|f| f.hp.b1),
@@ -471,32 +473,24 @@ fn front_filters(fe: [&mut FrontEnd; 2], x: &mut [L2]) {
         (r2, r1) = (r1, r);
         *x = (h + 0.5 * r) * gain;
     }
-    let [f0, f1] = fe;
-    for (l, f) in [f0, f1].into_iter().enumerate() {
+    for (l, f) in fe.into_iter().enumerate() {
         (f.hp.x1, f.hp.x2) = (x1.lanes()[l], x2.lanes()[l]);
         (f.hp.y1, f.hp.y2) = (h1.lanes()[l], h2.lanes()[l]);
         (f.res.y1, f.res.y2) = (r1.lanes()[l], r2.lanes()[l]);
     }
 }
 
-/// The converters of two channels over a block (a lane per channel): noise floor, mains hum,
-/// clipping and 16-bit steps, values in [-1, 1]; `noise` holds the two channels' noise-floor values
-/// of each frame (uniform in [-1, 1)) in half `half` of each entry, `mains` the hum.
-fn front_convert(
-    fe: [&FrontEnd; 2],
-    v: &[L2],
-    noise: &[[L2; 2]],
-    half: usize,
-    mains: &[f64],
-    out: &mut [[f32; 2]],
-) {
-    let floor = L2::new(fe.map(|f| f.floor));
-    let hum = L2::new(fe.map(|f| f.hum));
-    let (lo, hi) = (f64x2::splat(-1.0), f64x2::splat(1.0));
+/// The converters of four channels over a block (a lane per channel): noise floor, mains hum,
+/// clipping and 16-bit steps, values in [-1, 1]; `noise` holds the channels' noise-floor values of
+/// each frame (uniform in [-1, 1)), `mains` the hum.
+fn front_convert(fe: [&FrontEnd; 4], v: &[L4], noise: &[L4], mains: &[f64], out: &mut [[f32; 4]]) {
+    let floor = L4::new(fe.map(|f| f.floor));
+    let hum = L4::new(fe.map(|f| f.hum));
+    let (lo, hi) = (f64x4::splat(-1.0), f64x4::splat(1.0));
     for (((v, noise), mains), out) in v.iter().zip(noise).zip(mains).zip(out.iter_mut()) {
-        let y = *v + floor * noise[half] + hum * *mains;
+        let y = *v + floor * *noise + hum * *mains;
         // `fast_clamp` is `f64::clamp` here, NaN passing through included.
-        let y = L2(y.0.fast_clamp(lo, hi)) * 32767.0;
+        let y = L4(y.0.fast_clamp(lo, hi)) * 32767.0;
         // 16-bit converter: round to the nearest step (adding and removing 1.5·2^52 rounds in the FPU
         // without a libm call).
         const MAGIC: f64 = 6_755_399_441_055_744.0;
@@ -506,16 +500,13 @@ fn front_convert(
 }
 
 /// The four 16-bit noise-floor values of one frame, uniform in [-1, 1), from one 64-bit draw: field
-/// `l` is channel `l`'s (mod 4), in pairs.
+/// `l` is channel `l`'s (mod 4).
 #[inline]
-fn noise_floor(bits: u64) -> [L2; 2] {
+fn noise_floor(bits: u64) -> L4 {
     // A 16-bit field k placed in the mantissa of 1.0 gives 1 + k/65536: twice that less 3 is exactly
     // k·2/65536 − 1, without an integer conversion.
     let one_plus = |k: u64| f64::from_bits(0x3FF0_0000_0000_0000 | ((k & 0xFFFF) << 36));
-    [
-        L2::new([one_plus(bits), one_plus(bits >> 16)]) * 2.0 - 3.0,
-        L2::new([one_plus(bits >> 32), one_plus(bits >> 48)]) * 2.0 - 3.0,
-    ]
+    L4::new(std::array::from_fn(|l| one_plus(bits >> (16 * l)))) * 2.0 - 3.0
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -602,7 +593,7 @@ struct Scratch {
     /// The two motor noises of each frame (knife arm, tong arm).
     ego: [L2; BLOCK],
     /// The four noise-floor values and the mains hum of each frame.
-    noise: [[L2; 2]; BLOCK],
+    noise: [L4; BLOCK],
     mains: [f64; BLOCK],
     /// The board's excitation: the [`MAX_DELAY`] frames before this block, then this block's.
     board_x: [f64; MAX_DELAY + BLOCK],
@@ -611,9 +602,9 @@ struct Scratch {
     bank_y: Vec<[L4; BLOCK]>,
     /// Each channel's signal through its front-end filters: channel `c` is lane `c % 2` of entry
     /// `c / 2`.
-    chan_x: Vec<[L2; BLOCK]>,
+    chan_x: Vec<[L4; BLOCK]>,
     /// Each channel's samples, in lanes like `chan_x`.
-    chan_out: Vec<[[f32; 2]; BLOCK]>,
+    chan_out: Vec<[[f32; 4]; BLOCK]>,
 }
 
 /// Index of the knife's bank in [`AudioEngine::banks`]; the tongs' is next, then the under-board ones.
@@ -732,7 +723,7 @@ impl Excitation {
 pub struct AudioEngine {
     fs: f64,
     sources: Vec<Source>,
-    /// One front end per channel, then a silent one up to an even count (lanes).
+    /// One front end per channel, then silent ones up to a multiple of four (lanes).
     fronts: Vec<FrontEnd>,
     /// Knife, tongs, one bank per under-board microphone, then empty ones up to a multiple of four.
     banks: Vec<ModalBank>,
@@ -798,19 +789,19 @@ impl AudioEngine {
         }
         let n_board = banks.len() - BOARD_BANK;
         banks.resize(banks.len().next_multiple_of(4), ModalBank::new(&[], fs));
-        fronts.resize(fronts.len().next_multiple_of(2), FrontEnd::default());
+        fronts.resize(fronts.len().next_multiple_of(4), FrontEnd::default());
         let w_mains = 2.0 * PI * 60.0 / fs;
         let scratch = Box::new(Scratch {
             knife_x: [0.0; BLOCK],
             crackle: [0.0; BLOCK],
             ego: [L2::default(); BLOCK],
-            noise: [[L2::default(); 2]; BLOCK],
+            noise: [L4::default(); BLOCK],
             mains: [0.0; BLOCK],
             board_x: [0.0; MAX_DELAY + BLOCK],
             bank_x: vec![[L4::default(); BLOCK]; banks.len() / 4],
             bank_y: vec![[L4::default(); BLOCK]; banks.len() / 4],
-            chan_x: vec![[L2::default(); BLOCK]; fronts.len() / 2],
-            chan_out: vec![[[0.0; 2]; BLOCK]; fronts.len() / 2],
+            chan_x: vec![[L4::default(); BLOCK]; fronts.len() / 4],
+            chan_out: vec![[[0.0; 4]; BLOCK]; fronts.len() / 4],
         });
         AudioEngine {
             fs,
@@ -965,9 +956,9 @@ impl AudioEngine {
                 .map(move |y| y.lanes()[k % 4])
         };
         for (ch, src) in self.sources.iter().enumerate() {
-            let x = sc.chan_x[ch / 2][..len]
+            let x = sc.chan_x[ch / 4][..len]
                 .iter_mut()
-                .map(|x| &mut x.lanes_mut()[ch % 2]);
+                .map(|x| &mut x.lanes_mut()[ch % 4]);
             match *src {
                 // Acoustic emission reaches the handle's piezo directly as well as through the modes.
                 Source::Knife => {
@@ -997,31 +988,29 @@ impl AudioEngine {
                 }
             }
         }
-        // The front ends, two channels at a time.
-        for (pair, ((fronts, x), y)) in self
+        // The front ends, four channels at a time.
+        for ((fronts, x), y) in self
             .fronts
-            .chunks_exact_mut(2)
+            .chunks_exact_mut(4)
             .zip(sc.chan_x.iter_mut())
             .zip(sc.chan_out.iter_mut())
-            .enumerate()
         {
-            let [f0, f1] = fronts else {
+            let [f0, f1, f2, f3] = fronts else {
                 continue;
             };
-            front_filters([&mut *f0, &mut *f1], &mut x[..len]);
+            front_filters([&mut *f0, &mut *f1, &mut *f2, &mut *f3], &mut x[..len]);
             front_convert(
-                [f0, f1],
+                [f0, f1, f2, f3],
                 &x[..len],
                 &sc.noise[..len],
-                pair % 2,
                 &sc.mains[..len],
                 &mut y[..len],
             );
         }
         for (i, frame) in out.chunks_exact_mut(nch).enumerate() {
-            for (lanes, y) in frame.chunks_mut(2).zip(&sc.chan_out) {
-                match <&mut [f32; 2]>::try_from(&mut *lanes) {
-                    Ok(two) => *two = y[i],
+            for (lanes, y) in frame.chunks_mut(4).zip(&sc.chan_out) {
+                match <&mut [f32; 4]>::try_from(&mut *lanes) {
+                    Ok(four) => *four = y[i],
                     Err(_) => lanes.copy_from_slice(&y[i][..lanes.len()]),
                 }
             }
