@@ -36,6 +36,8 @@ enum Command {
     Dmp(cmd::dmp::Args),
     /// Measure the speed of sous's parts.
     Bench(cmd::bench::Args),
+    /// Search each food's slicing DMP parameters for the fastest reliable cut on the simulator.
+    Tune(cmd::tune::Args),
 }
 
 fn main() -> ExitCode {
@@ -68,6 +70,7 @@ fn main() -> ExitCode {
         Command::Fk(args) => cmd::fk::run(args),
         Command::Dmp(args) => cmd::dmp::run(args),
         Command::Bench(args) => cmd::bench::run(args),
+        Command::Tune(args) => cmd::tune::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

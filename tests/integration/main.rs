@@ -17,3 +17,4 @@ mod hostile;
 mod malformed;
 mod plugins;
 mod support;
+mod tune;

@@ -9,4 +9,6 @@ pub mod features;
 pub mod fk;
 pub mod nodes;
 pub mod run;
+pub mod trial;
+pub mod tune;
 pub mod validate;

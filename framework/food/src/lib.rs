@@ -171,6 +171,46 @@ pub struct DmpParams {
     pub phi_z: f64,
     /// Where they come from.
     pub source: String,
+    /// How `sous tune` found them, when it did: enough to run the search again and to judge the
+    /// result (`docs/tuning.md`). Absent in hand-written entries.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tuned: Option<Tuning>,
+}
+
+/// The provenance of φ found by `sous tune`: the search that found them and what it measured, written
+/// into the food file beside the values so that the file says where its numbers come from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Tuning {
+    /// The `sous tune` command that ran the search, without its sharding flags (every shard ran the
+    /// same search).
+    pub command: String,
+    /// The simulator seeds each candidate was tried on: each seed draws one instance of the food
+    /// from its ranges. Benchmarks measure on other seeds.
+    pub seeds: Vec<u64>,
+    /// Slices cut per trial.
+    pub slices: u32,
+    /// Independent searches (restarts) of which the best was kept.
+    pub restarts: u32,
+    /// Generations per restart.
+    pub generations: u32,
+    /// Candidates per generation.
+    pub population: u32,
+    /// Trials run for this food, all restarts together.
+    pub episodes: u64,
+    /// The objective of the kept φ: mean time per slice (s, robot time) over the seeds; every trial
+    /// cut every slice within tolerance below the force limit.
+    pub objective: f64,
+    /// φ₁ˣ, φ₁ᶻ (cm) before the search.
+    pub before: (f64, f64),
+    /// The same objective for φ before the search, when every trial of it succeeded.
+    pub before_objective: Option<f64>,
+    /// The `source` of φ before the search.
+    pub previous_source: String,
+    /// The day the result was written (UTC, `YYYY-MM-DD`).
+    pub date: String,
+    /// The version of sous that ran the search.
+    pub sous: String,
 }
 
 /// One food file, written `Food(name: …, …)`.
@@ -361,6 +401,31 @@ impl FoodFile {
         ] {
             sous_api::input::check_range(name, v, min, max, unit)?;
         }
+        if let Some(t) = &self.dmp.tuned {
+            t.check()?;
+        }
+        Ok(())
+    }
+}
+
+impl Tuning {
+    /// φ before in the range of φ, every objective a finite, non-negative number of seconds, at least
+    /// one seed and one episode.
+    fn check(&self) -> Result<(), String> {
+        use limits::PHI_CM;
+        let (x, z) = self.before;
+        sous_api::input::check_range("dmp.tuned.before.0", x, PHI_CM.0, PHI_CM.1, "cm")?;
+        sous_api::input::check_range("dmp.tuned.before.1", z, PHI_CM.0, PHI_CM.1, "cm")?;
+        let objectives = std::iter::once(("dmp.tuned.objective", self.objective)).chain(
+            self.before_objective
+                .map(|v| ("dmp.tuned.before_objective", v)),
+        );
+        for (name, v) in objectives {
+            sous_api::input::check_range(name, v, 0.0, limits::SECONDS_PER_SLICE, "s")?;
+        }
+        if self.seeds.is_empty() || self.episodes == 0 || self.slices == 0 {
+            return Err("dmp.tuned must name at least one seed, slice and episode".into());
+        }
         Ok(())
     }
 }
@@ -394,6 +459,8 @@ pub mod limits {
     pub const MEMBRANE_TENSION: (f64, f64) = (0.0, 1e4);
     /// The slicing DMP features φ₁ˣ, φ₁ᶻ (cm): no motion up to half a 20 cm knife edge.
     pub const PHI_CM: (f64, f64) = (0.0, 10.0);
+    /// Largest time per slice a tuning result may state (s): a day, the longest run.
+    pub const SECONDS_PER_SLICE: f64 = 86_400.0;
 }
 
 /// A food class name, which becomes a file name (`foods/<name>.ron`): 1 to 64 lowercase letters,
