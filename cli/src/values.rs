@@ -43,6 +43,17 @@ pub const MAX_TIME: (f64, f64) = (1e-3, sous_framework::executor::MAX_RUN_TIME);
 pub const RECORD_MAX_MB: (u64, u64) = (1, 1_000_000);
 /// Slices per benchmark episode (`bench sim --slices`, `bench cutting --slices`).
 pub const BENCH_SLICES: (u32, u32) = (1, 100);
+/// Seeds each candidate of `sous tune` is tried on (`--seeds`): seeds 1 to N, far below the
+/// benchmark's first seed.
+pub const TUNE_SEEDS: (u64, u64) = (1, 100);
+/// CMA-ES runs per food (`tune --restarts`).
+pub const RESTARTS: (u32, u32) = (1, 64);
+/// Generations per CMA-ES run (`tune --generations`).
+pub const GENERATIONS: (u32, u32) = (1, 500);
+/// Candidates per generation (`tune --population`): CMA-ES needs two to rank.
+pub const POPULATION: (u32, u32) = (2, 256);
+/// Worker threads (`tune --threads`, `bench cutting --threads`).
+pub const THREADS: (usize, usize) = (1, 1024);
 
 /// A finite number within `[min, max]`.
 fn float(s: &str, (min, max): (f64, f64), unit: &str) -> Result<f64, String> {
@@ -165,6 +176,36 @@ pub fn bench_runs(s: &str) -> Result<u64, String> {
 /// `bench sim --slices`, `bench cutting --slices`.
 pub fn bench_slices(s: &str) -> Result<u32, String> {
     whole(s, BENCH_SLICES)
+}
+
+/// `tune --seeds`.
+pub fn tune_seeds(s: &str) -> Result<u64, String> {
+    whole(s, TUNE_SEEDS)
+}
+
+/// `tune --restarts`.
+pub fn restarts(s: &str) -> Result<u32, String> {
+    whole(s, RESTARTS)
+}
+
+/// `tune --generations`.
+pub fn generations(s: &str) -> Result<u32, String> {
+    whole(s, GENERATIONS)
+}
+
+/// `tune --population`.
+pub fn population(s: &str) -> Result<u32, String> {
+    whole(s, POPULATION)
+}
+
+/// `tune --threads`, `bench cutting --threads`.
+pub fn threads(s: &str) -> Result<usize, String> {
+    whole(s, THREADS)
+}
+
+/// `tune --shard K/N`.
+pub fn shard(s: &str) -> Result<sous_tune::Shard, String> {
+    s.parse().map_err(|e: sous_tune::ShardError| e.to_string())
 }
 
 /// A food name (`--food`, `bench cutting --foods`): it names the file `foods/<name>.ron`, so it is

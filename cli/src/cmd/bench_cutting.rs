@@ -7,7 +7,7 @@ use crate::cmd::trial::{self, TrialSpec};
 use crate::error::{CliError, CliResult};
 use rayon::prelude::*;
 use serde::Serialize;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// One food of the paper's Table II: its time per slice (s) without adaptation and with FoodNet's
 /// φ, and whether it was held out of FoodNet's training (novel).
@@ -130,7 +130,7 @@ pub struct Args {
     #[arg(long, value_delimiter = ',', value_parser = crate::values::food)]
     foods: Vec<String>,
     /// Trials run in parallel (1 to 1024); by default one per core. The table does not depend on it.
-    #[arg(long, value_parser = crate::cmd::tune::threads)]
+    #[arg(long, value_parser = crate::values::threads)]
     threads: Option<usize>,
     /// Write the table as JSON.
     #[arg(long, value_name = "FILE")]
@@ -242,24 +242,7 @@ pub fn run(args: Args) -> CliResult {
     } else {
         args.foods.clone()
     };
-    let first_seed = seeds[0];
-    let probe = |food| trial_spec(&args, food, first_seed);
-    let facts = trial::facts(&probe(&foods[0]))?;
-    let dmp_phi = trial::dmp_phi(&facts.root)?;
-    let mut files = Vec::new();
-    for food in &foods {
-        let f = trial::facts(&probe(food))?;
-        let Some(phi_from) = f.phi_from else {
-            return Err(CliError::BadInput(format!(
-                "{}: the tree's `phi_from` names no food file for {food}",
-                args.tree.display()
-            )));
-        };
-        let path = f.root.join(phi_from);
-        let file = sous_food::FoodFile::from_file(&path)
-            .map_err(|e| CliError::BadInput(format!("unknown food `{food}`: {e}")))?;
-        files.push(file);
-    }
+    let (dmp_phi, files) = food_files(&args, &foods, seeds[0])?;
     let sets: Vec<Vec<(String, String)>> = COLUMNS
         .iter()
         .map(|c| {
@@ -269,78 +252,13 @@ pub fn run(args: Args) -> CliResult {
                 .collect()
         })
         .collect();
-    let jobs: Vec<(usize, usize, u64)> = (0..foods.len())
-        .flat_map(|f| {
-            (0..COLUMNS.len()).flat_map(move |c| (0..args.trials).map(move |t| (f, c, t)))
-        })
+    let cells = measure(&args, &foods, &seeds, &sets)?;
+    let rows: Vec<Row> = foods
+        .iter()
+        .zip(&files)
+        .zip(cells)
+        .map(|((food, file), results)| row(food, file, dmp_phi, results))
         .collect();
-    let bar = crate::cmd::tune::progress_bar(jobs.len() as u64, "trials")?;
-    let pool = crate::cmd::tune::pool(args.threads)?;
-    let trials: Vec<trial::Trial> = pool.install(|| {
-        jobs.par_iter()
-            .map(|&(f, c, t)| {
-                let spec = TrialSpec {
-                    set: &sets[c],
-                    ..trial_spec(&args, &foods[f], seeds[t as usize])
-                };
-                let r = trial::run(&spec);
-                bar.inc(1);
-                r
-            })
-            .collect::<Result<_, _>>()
-    })?;
-    bar.finish_and_clear();
-    let mut rows = Vec::new();
-    for (f, food) in foods.iter().enumerate() {
-        let paper = TABLE_II.iter().find(|r| r.food == food);
-        let mut results = std::collections::BTreeMap::new();
-        for (c, column) in COLUMNS.iter().enumerate() {
-            let mut cell = Cell {
-                trials: args.trials,
-                ..Cell::default()
-            };
-            let mut sum = 0.0;
-            for ((jf, jc, _), t) in jobs.iter().zip(&trials) {
-                if (*jf, *jc) != (f, c) {
-                    continue;
-                }
-                sum += t.episode.slice_times.iter().sum::<f64>();
-                cell.slices += t.episode.slice_times.len();
-                if !t.episode.succeeded {
-                    cell.failed_trials += 1;
-                    if cell.first_failure.is_none() {
-                        cell.first_failure = t.failure.clone();
-                    }
-                }
-            }
-            cell.mean_s_per_slice = (cell.slices > 0).then(|| sum / cell.slices as f64);
-            results.insert(column.id, cell);
-        }
-        let base = results[COLUMNS[0].id].mean_s_per_slice;
-        let change_pct = COLUMNS[1..]
-            .iter()
-            .map(|c| (c.id, change(base, results[c.id].mean_s_per_slice)))
-            .collect();
-        let file = &files[f];
-        rows.push(Row {
-            food: food.clone(),
-            novel: paper.map(|p| p.novel),
-            phi: [
-                ("unadapted", dmp_phi),
-                ("tuned", [file.dmp.phi_x, file.dmp.phi_z]),
-            ]
-            .into_iter()
-            .collect(),
-            tuned_by_search: file.dmp.tuned.is_some(),
-            paper: paper.map(|p| Paper {
-                without_adaptation: p.without,
-                foodnet: p.foodnet,
-                change_pct: 100.0 * (p.foodnet - p.without) / p.without,
-            }),
-            results,
-            change_pct,
-        });
-    }
     let summary = COLUMNS[1..]
         .iter()
         .map(|c| (c.id, summarise(&rows, c.id)))
@@ -369,19 +287,145 @@ pub fn run(args: Args) -> CliResult {
         paper_mean_change_pct: mean(&paper_changes),
     };
     print!("{}", text_table(&table));
+    write_outputs(&args, &table)
+}
+
+/// The DMP's own φ and each food's file (where the tree reads φ from), checked before any trial.
+fn food_files(
+    args: &Args,
+    foods: &[String],
+    seed: u64,
+) -> Result<([f64; 2], Vec<sous_food::FoodFile>), CliError> {
+    let mut dmp_phi = None;
+    let mut files = Vec::new();
+    for food in foods {
+        let f = trial::facts(&trial_spec(args, food, seed))?;
+        if dmp_phi.is_none() {
+            dmp_phi = Some(trial::dmp_phi(&f.root)?);
+        }
+        let Some(phi_from) = f.phi_from else {
+            return Err(CliError::BadInput(format!(
+                "{}: the tree's `phi_from` names no food file for {food}",
+                args.tree.display()
+            )));
+        };
+        let path = f.root.join(phi_from);
+        let file = sous_food::FoodFile::from_file(&path)
+            .map_err(|e| CliError::BadInput(format!("unknown food `{food}`: {e}")))?;
+        files.push(file);
+    }
+    let dmp_phi = dmp_phi.ok_or_else(|| CliError::BadInput("--foods: no food named".into()))?;
+    Ok((dmp_phi, files))
+}
+
+/// Runs every trial (food × column × seed) on a rayon pool and collects them in that order, so the
+/// table does not depend on the number of threads; returns each food's cell per column.
+fn measure(
+    args: &Args,
+    foods: &[String],
+    seeds: &[u64],
+    sets: &[Vec<(String, String)>],
+) -> Result<Vec<std::collections::BTreeMap<&'static str, Cell>>, CliError> {
+    let jobs: Vec<(usize, usize, usize)> = (0..foods.len())
+        .flat_map(|f| {
+            (0..COLUMNS.len()).flat_map(move |c| (0..seeds.len()).map(move |t| (f, c, t)))
+        })
+        .collect();
+    let bar = trial::progress_bar(jobs.len() as u64, "trials")?;
+    let pool = trial::pool(args.threads)?;
+    let trials: Vec<trial::Trial> = pool.install(|| {
+        jobs.par_iter()
+            .map(|&(f, c, t)| {
+                let spec = TrialSpec {
+                    set: &sets[c],
+                    ..trial_spec(args, &foods[f], seeds[t])
+                };
+                let r = trial::run(&spec);
+                bar.inc(1);
+                r
+            })
+            .collect::<Result<_, _>>()
+    })?;
+    bar.finish_and_clear();
+    // The jobs are food-major, then column, then seed: each (food, column) is one run of trials.
+    let mut chunks = trials.chunks(seeds.len().max(1));
+    let mut out = Vec::new();
+    for _ in foods {
+        let mut results = std::collections::BTreeMap::new();
+        for column in COLUMNS {
+            let trials = chunks.next().unwrap_or_default();
+            results.insert(column.id, cell(trials));
+        }
+        out.push(results);
+    }
+    Ok(out)
+}
+
+/// One food's trials in one column.
+fn cell(trials: &[trial::Trial]) -> Cell {
+    let mut cell = Cell {
+        trials: trials.len() as u64,
+        ..Cell::default()
+    };
+    let mut sum = 0.0;
+    for t in trials {
+        sum += t.episode.slice_times.iter().sum::<f64>();
+        cell.slices += t.episode.slice_times.len();
+        if !t.episode.succeeded {
+            cell.failed_trials += 1;
+            if cell.first_failure.is_none() {
+                cell.first_failure = t.failure.clone();
+            }
+        }
+    }
+    cell.mean_s_per_slice = (cell.slices > 0).then(|| sum / cell.slices as f64);
+    cell
+}
+
+/// A food's row: its cells, their changes against the first column, the paper's figures.
+fn row(
+    food: &str,
+    file: &sous_food::FoodFile,
+    dmp_phi: [f64; 2],
+    results: std::collections::BTreeMap<&'static str, Cell>,
+) -> Row {
+    let paper = TABLE_II.iter().find(|r| r.food == food);
+    let base = results[COLUMNS[0].id].mean_s_per_slice;
+    let change_pct = COLUMNS[1..]
+        .iter()
+        .map(|c| (c.id, change(base, results[c.id].mean_s_per_slice)))
+        .collect();
+    Row {
+        food: food.to_string(),
+        novel: paper.map(|p| p.novel),
+        phi: [
+            ("unadapted", dmp_phi),
+            ("tuned", [file.dmp.phi_x, file.dmp.phi_z]),
+        ]
+        .into_iter()
+        .collect(),
+        tuned_by_search: file.dmp.tuned.is_some(),
+        paper: paper.map(|p| Paper {
+            without_adaptation: p.without,
+            foodnet: p.foodnet,
+            change_pct: 100.0 * (p.foodnet - p.without) / p.without,
+        }),
+        results,
+        change_pct,
+    }
+}
+
+/// `--json`, `--markdown`, `--plot`.
+fn write_outputs(args: &Args, table: &Table) -> CliResult {
     if let Some(path) = &args.json {
-        let json = serde_json::to_string_pretty(&table)
-            .map_err(|e| CliError::Failed(format!("cannot write JSON: {e}")))?;
-        write(path, &(json + "\n"))?;
+        trial::write_json(path, table)?;
     }
     if let Some(path) = &args.markdown {
-        write(path, &markdown(&table))?;
+        trial::write_file(path, markdown(table))?;
     }
     if let Some(path) = &args.plot {
-        let png =
-            chart(&table).map_err(|e| CliError::Failed(format!("{}: {e}", path.display())))?;
-        std::fs::write(path, png)
-            .map_err(|e| CliError::Failed(format!("{}: cannot write: {e}", path.display())))?;
+        let png = chart(table).map_err(|e| CliError::Failed(format!("{}: {e}", path.display())))?;
+        trial::write_file(path, png)?;
     }
     Ok(())
 }
@@ -398,11 +442,6 @@ fn trial_spec<'a>(args: &'a Args, food: &'a str, seed: u64) -> TrialSpec<'a> {
         set: &[],
         phi: None,
     }
-}
-
-fn write(path: &Path, text: &str) -> CliResult {
-    std::fs::write(path, text)
-        .map_err(|e| CliError::Failed(format!("{}: cannot write: {e}", path.display())))
 }
 
 /// The change from `base` to `value` (%).
@@ -639,25 +678,15 @@ fn chart(table: &Table) -> Result<Vec<u8>, String> {
     plotters::style::register_font(FONT_NAME, FontStyle::Normal, FONT)
         .map_err(|_| "the bundled font does not load".to_string())?;
     let font = |size: f64| (FONT_NAME, size).into_font();
+    let paper = |name: &str, color, value: fn(&Paper) -> f64| {
+        let values = table.rows.iter().map(|r| r.paper.as_ref().map(value));
+        (name.to_string(), color, values.collect())
+    };
     let series: Vec<(String, RGBColor, Vec<Option<f64>>)> = [
-        (
-            "paper: without adaptation".to_string(),
-            RGBColor(190, 190, 190),
-            table
-                .rows
-                .iter()
-                .map(|r| r.paper.as_ref().map(|p| p.without_adaptation))
-                .collect(),
-        ),
-        (
-            "paper: FoodNet".to_string(),
-            RGBColor(110, 110, 110),
-            table
-                .rows
-                .iter()
-                .map(|r| r.paper.as_ref().map(|p| p.foodnet))
-                .collect(),
-        ),
+        paper("paper: without adaptation", RGBColor(190, 190, 190), |p| {
+            p.without_adaptation
+        }),
+        paper("paper: FoodNet", RGBColor(110, 110, 110), |p| p.foodnet),
     ]
     .into_iter()
     .chain(COLUMNS.iter().enumerate().map(|(i, c)| {

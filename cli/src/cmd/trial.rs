@@ -1,6 +1,8 @@
 //! One cutting trial on the simulator, as `sous bench cutting` and `sous tune` run it: the tree
 //! loaded and built against the simulator of a setup file, one seed, φ from the tree, or given, and
-//! what the run gave in the terms of the objective (slicing time per slice, thickness, peak force).
+//! what the run gave in the terms of the objective (slicing time per slice, thickness, peak force);
+//! and what the two commands share around their trials: the thread pool, the progress bar, writing
+//! their result files.
 
 use crate::error::CliError;
 use sous_api::{Backend, Literal, Value};
@@ -232,4 +234,38 @@ pub fn dmp_phi(root: &Path) -> Result<[f64; 2], CliError> {
     let dmp = sous_slice_dmp::SliceDmp::load(&path)
         .map_err(|e| CliError::BadInput(format!("{}: {e}", path.display())))?;
     Ok([dmp.phi.x, dmp.phi.z])
+}
+
+/// A rayon pool of `threads` threads, one per core by default.
+pub fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool, CliError> {
+    let n = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(n)
+        .build()
+        .map_err(|e| CliError::Failed(format!("cannot start {n} threads: {e}")))
+}
+
+/// A progress bar on stderr.
+pub fn progress_bar(len: u64, what: &str) -> Result<indicatif::ProgressBar, CliError> {
+    let bar = indicatif::ProgressBar::new(len);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(&format!(
+            "{{bar:40}} {{pos}}/{{len}} {what}  {{elapsed}} (eta {{eta}})"
+        ))
+        .map_err(|e| CliError::Failed(e.to_string()))?,
+    );
+    Ok(bar)
+}
+
+/// Writes a result file, or fails naming it.
+pub fn write_file(path: &Path, contents: impl AsRef<[u8]>) -> Result<(), CliError> {
+    std::fs::write(path, contents)
+        .map_err(|e| CliError::Failed(format!("{}: cannot write: {e}", path.display())))
+}
+
+/// Writes `value` as pretty JSON with a final newline.
+pub fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<(), CliError> {
+    let text = serde_json::to_string_pretty(value)
+        .map_err(|e| CliError::Failed(format!("{}: cannot write JSON: {e}", path.display())))?;
+    write_file(path, text + "\n")
 }

@@ -7,23 +7,11 @@ use crate::cmd::trial::{self, TrialSpec};
 use crate::error::{CliError, CliResult};
 use sous_food::{DmpParams, FoodFile, Tuning};
 use sous_tune::{
-    Dim, FoodAnswer, FoodStart, Input, Limits, Origin, SearchSpec, Shard, ShardFile, UnitResult,
+    Dim, FoodAnswer, FoodStart, Input, Limits, Origin, SearchSpec, Shard, ShardFile, Unit,
+    UnitResult,
 };
-use std::fmt::Display;
 use std::path::{Path, PathBuf};
-use std::str::FromStr;
 
-/// Seeds per candidate (`--seeds`), each an instance of the food drawn from its ranges: seeds 1 to
-/// N, below the benchmark's first seed.
-pub const SEEDS: (u64, u64) = (1, 100);
-/// CMA-ES runs per food (`--restarts`).
-pub const RESTARTS: (u32, u32) = (1, 64);
-/// Generations per run (`--generations`).
-pub const GENERATIONS: (u32, u32) = (1, 500);
-/// Candidates per generation (`--population`): CMA-ES needs two to rank.
-pub const POPULATION: (u32, u32) = (2, 256);
-/// Threads (`--threads`).
-pub const THREADS: (usize, usize) = (1, 1024);
 /// The most trials one command may ask for, all foods together: beyond it a typo is likelier than a
 /// plan (a million 1 s trials are eleven days of one core).
 pub const MAX_EPISODES: u64 = 1_000_000;
@@ -64,24 +52,24 @@ pub struct Args {
     #[arg(long, allow_negative_numbers = true, value_parser = crate::values::thickness)]
     thickness: Option<f64>,
     /// Seeds each candidate is tried on (1 to 100): seeds 1..=N.
-    #[arg(long, default_value_t = 3, value_parser = seeds)]
+    #[arg(long, default_value_t = 3, value_parser = crate::values::tune_seeds)]
     seeds: u64,
     /// Independent CMA-ES runs per food (1 to 64): the first starts at the food's φ, the second at
     /// the DMP's own, the others spread over the bounds.
-    #[arg(long, default_value_t = 2, value_parser = restarts)]
+    #[arg(long, default_value_t = 2, value_parser = crate::values::restarts)]
     restarts: u32,
     /// Generations per run (1 to 500).
-    #[arg(long, default_value_t = 8, value_parser = generations)]
+    #[arg(long, default_value_t = 8, value_parser = crate::values::generations)]
     generations: u32,
     /// Candidates per generation (2 to 256); 6 is CMA-ES's default for two parameters.
-    #[arg(long, default_value_t = 6, value_parser = population)]
+    #[arg(long, default_value_t = 6, value_parser = crate::values::population)]
     population: u32,
     /// Trials run in parallel (1 to 1024); by default one per core. The answer does not depend on it.
-    #[arg(long, value_parser = threads)]
+    #[arg(long, value_parser = crate::values::threads)]
     threads: Option<usize>,
     /// Run shard K of N (1 <= K <= N) of the search, and write its results to `--out` or
     /// `--shard-out`; `--merge` combines the N files.
-    #[arg(long, value_name = "K/N", value_parser = shard, conflicts_with = "merge")]
+    #[arg(long, value_name = "K/N", value_parser = crate::values::shard, conflicts_with = "merge")]
     shard: Option<Shard>,
     /// Write the results (of the shard, or of the whole search) to DIR/tune-shard-K-of-N.json.
     #[arg(long, value_name = "DIR", conflicts_with = "merge")]
@@ -101,66 +89,6 @@ pub struct Args {
     json: Option<PathBuf>,
 }
 
-/// A whole number within `[min, max]` (the style of `crate::values`).
-fn whole<T: FromStr + PartialOrd + Display + Copy>(
-    s: &str,
-    (min, max): (T, T),
-) -> Result<T, String> {
-    match s.trim().parse::<T>() {
-        Ok(v) if v >= min && v <= max => Ok(v),
-        Ok(_) => Err(format!(
-            "must be a whole number within {min}..={max}, got {s}"
-        )),
-        Err(_) => Err(format!("`{s}` is not a whole number within {min}..={max}")),
-    }
-}
-
-fn seeds(s: &str) -> Result<u64, String> {
-    whole(s, SEEDS)
-}
-
-fn restarts(s: &str) -> Result<u32, String> {
-    whole(s, RESTARTS)
-}
-
-fn generations(s: &str) -> Result<u32, String> {
-    whole(s, GENERATIONS)
-}
-
-fn population(s: &str) -> Result<u32, String> {
-    whole(s, POPULATION)
-}
-
-/// `--threads` of `tune` and `bench cutting`.
-pub fn threads(s: &str) -> Result<usize, String> {
-    whole(s, THREADS)
-}
-
-fn shard(s: &str) -> Result<Shard, String> {
-    s.parse().map_err(|e: sous_tune::ShardError| e.to_string())
-}
-
-/// A rayon pool of `threads` threads, one per core by default.
-pub fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool, CliError> {
-    let n = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    rayon::ThreadPoolBuilder::new()
-        .num_threads(n)
-        .build()
-        .map_err(|e| CliError::Failed(format!("cannot start {n} threads: {e}")))
-}
-
-/// A progress bar on stderr.
-pub fn progress_bar(len: u64, what: &str) -> Result<indicatif::ProgressBar, CliError> {
-    let bar = indicatif::ProgressBar::new(len);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(&format!(
-            "{{bar:40}} {{pos}}/{{len}} {what}  {{elapsed}} (eta {{eta}})"
-        ))
-        .map_err(|e| CliError::Failed(e.to_string()))?,
-    );
-    Ok(bar)
-}
-
 /// Runs the command.
 pub fn run(args: Args) -> CliResult {
     if !args.merge.is_empty() {
@@ -168,48 +96,11 @@ pub fn run(args: Args) -> CliResult {
     }
     let spec = spec(&args)?;
     let shard = args.shard.unwrap_or(Shard::ALL);
-    if args.shard.is_some() && args.out.is_none() && args.shard_out.is_none() {
-        return Err(CliError::BadInput(
-            "--shard: a shard's results must go to a file (--out DIR or --shard-out FILE) for --merge"
-                .into(),
-        ));
-    }
+    let file = results_file(&args, shard)?;
     let units = shard.units(&spec);
-    let per_food = spec.max_episodes_per_food();
-    let most: u64 = units
-        .iter()
-        .map(|u| {
-            let seeds = spec.seeds.len() as u64;
-            seeds * u64::from(spec.generations) * u64::from(spec.population)
-                + if u.restart == 0 { seeds } else { 0 }
-        })
-        .sum();
-    let pool = pool(args.threads)?;
-    println!(
-        "{}: {} food{}, {} restart{} × {} generations × {} candidates × {} seed{} + {} for the current φ: at most {per_food} trials per food{}, on {} thread{}",
-        spec.command,
-        spec.foods.len(),
-        plural(spec.foods.len()),
-        spec.restarts,
-        plural(spec.restarts as usize),
-        spec.generations,
-        spec.population,
-        spec.seeds.len(),
-        plural(spec.seeds.len()),
-        spec.seeds.len(),
-        if args.shard.is_some() {
-            format!(
-                "; shard {shard} runs {} of {} units (food × restart), at most {most} trials",
-                units.len(),
-                spec.units().len()
-            )
-        } else {
-            String::new()
-        },
-        pool.current_num_threads(),
-        plural(pool.current_num_threads()),
-    );
-    let bar = progress_bar(most, "trials")?;
+    let pool = trial::pool(args.threads)?;
+    let most = print_plan(&args, &spec, shard, &units, pool.current_num_threads());
+    let bar = trial::progress_bar(most, "trials")?;
     let wall = std::time::Instant::now();
     let evaluate = |food: &str, x: &[f64], seed: u64| evaluate(&args, &spec, food, x, seed);
     let results = pool
@@ -221,22 +112,9 @@ pub fn run(args: Args) -> CliResult {
         "{episodes} trials in {:.1} s wall time",
         wall.elapsed().as_secs_f64()
     );
-    let file = match (&args.out, &args.shard_out) {
-        (_, Some(f)) => Some(f.clone()),
-        (Some(dir), None) => {
-            std::fs::create_dir_all(dir)
-                .map_err(|e| CliError::Failed(format!("{}: cannot create: {e}", dir.display())))?;
-            Some(dir.join(format!(
-                "tune-shard-{}-of-{}.json",
-                shard.index, shard.count
-            )))
-        }
-        (None, None) => None,
-    };
     if let Some(path) = &file {
         let text = ShardFile::new(spec.clone(), shard, results.clone()).to_json();
-        std::fs::write(path, text + "\n")
-            .map_err(|e| CliError::Failed(format!("{}: cannot write: {e}", path.display())))?;
+        trial::write_file(path, text + "\n")?;
         println!("results written to {}", path.display());
     }
     if args.shard.is_some() {
@@ -257,6 +135,62 @@ pub fn run(args: Args) -> CliResult {
     finish(&args, &spec, &results, &project_root(&args.tree))
 }
 
+/// Where the results go (`--out DIR` or `--shard-out FILE`), with the folder made; a shard must
+/// name one, because its results are for `--merge`.
+fn results_file(args: &Args, shard: Shard) -> Result<Option<PathBuf>, CliError> {
+    match (&args.out, &args.shard_out) {
+        (_, Some(f)) => Ok(Some(f.clone())),
+        (Some(dir), None) => {
+            std::fs::create_dir_all(dir)
+                .map_err(|e| CliError::Failed(format!("{}: cannot create: {e}", dir.display())))?;
+            Ok(Some(dir.join(format!(
+                "tune-shard-{}-of-{}.json",
+                shard.index, shard.count
+            ))))
+        }
+        (None, None) if args.shard.is_some() => Err(CliError::BadInput(
+            "--shard: a shard's results must go to a file (--out DIR or --shard-out FILE) for --merge"
+                .into(),
+        )),
+        (None, None) => Ok(None),
+    }
+}
+
+/// Prints the budget before anything runs, and returns the most trials this run (or shard) takes.
+fn print_plan(args: &Args, spec: &SearchSpec, shard: Shard, units: &[Unit], threads: usize) -> u64 {
+    let seeds = spec.seeds.len() as u64;
+    let most: u64 = units
+        .iter()
+        .map(|u| {
+            seeds * u64::from(spec.generations) * u64::from(spec.population)
+                + if u.restart == 0 { seeds } else { 0 }
+        })
+        .sum();
+    let sharded = if args.shard.is_some() {
+        format!(
+            "; shard {shard} runs {} of {} units (food × restart), at most {most} trials",
+            units.len(),
+            spec.units().len()
+        )
+    } else {
+        String::new()
+    };
+    println!(
+        "{}: {} food{}, {} restart{} × {} generations × {} candidates × {seeds} seed{} + {seeds} for the current φ: at most {} trials per food{sharded}, on {threads} thread{}",
+        spec.command,
+        spec.foods.len(),
+        plural(spec.foods.len()),
+        spec.restarts,
+        plural(spec.restarts as usize),
+        spec.generations,
+        spec.population,
+        plural(seeds as usize),
+        spec.max_episodes_per_food(),
+        plural(threads),
+    );
+    most
+}
+
 /// `--merge`: the answer from the shards' files.
 fn merge(args: &Args) -> CliResult {
     let mut files = Vec::new();
@@ -267,6 +201,26 @@ fn merge(args: &Args) -> CliResult {
     let (spec, results) =
         sous_tune::merge(&files).map_err(|e| CliError::BadInput(e.to_string()))?;
     let root = project_root(&args.tree);
+    let first = args.merge.first().map_or(Path::new(""), |p| p.as_path());
+    let dims: Vec<&str> = spec.dims.iter().map(|d| d.name.as_str()).collect();
+    if dims != ["phi_x", "phi_z"] {
+        return Err(CliError::BadInput(format!(
+            "{}: searches {dims:?}, where this sous writes [\"phi_x\", \"phi_z\"]",
+            first.display()
+        )));
+    }
+    if let Some(f) = spec
+        .foods
+        .iter()
+        .find(|f| !spec.inputs.iter().any(|i| i.path == f.file))
+    {
+        return Err(CliError::BadInput(format!(
+            "{}: the food file of {} ({}) is not among the files the search read",
+            first.display(),
+            f.name,
+            f.file
+        )));
+    }
     // The food files are about to be written: they must be those the shards started from.
     for input in &spec.inputs {
         let path = root.join(&input.path);
@@ -293,11 +247,10 @@ fn finish(args: &Args, spec: &SearchSpec, results: &[UnitResult], root: &Path) -
     let answers = sous_tune::answer(spec, results);
     print_table(&answers);
     if let Some(path) = &args.json {
-        let json = serde_json::json!({ "spec": spec, "answers": answers });
-        let text = serde_json::to_string_pretty(&json)
-            .map_err(|e| CliError::Failed(format!("cannot write JSON: {e}")))?;
-        std::fs::write(path, text + "\n")
-            .map_err(|e| CliError::Failed(format!("{}: cannot write: {e}", path.display())))?;
+        trial::write_json(
+            path,
+            &serde_json::json!({ "spec": spec, "answers": answers }),
+        )?;
     }
     let infeasible: Vec<&str> = answers
         .iter()
@@ -370,18 +323,71 @@ fn spec(args: &Args) -> Result<SearchSpec, CliError> {
             "the search would run up to {most} trials (at most {MAX_EPISODES}): fewer foods, seeds, restarts, generations or candidates"
         )));
     }
-    let rel = |p: &Path| -> String {
+    let rel = Relative::new(&root);
+    let (mut inputs, starts, thickness) = food_starts(args, &root, &foods)?;
+    inputs.extend(setup_inputs(args, &root, &rel)?);
+    let sim = sous_sim::SimSetup::from_file(&args.robot)
+        .map_err(|e| CliError::BadInput(format!("{}: {e}", args.robot.display())))?;
+    let dmp = trial::dmp_phi(&root)?;
+    let dim = |name: &str, (lo, hi): (f64, f64)| Dim {
+        name: name.into(),
+        lo,
+        hi,
+        decimals: PHI_DECIMALS,
+    };
+    Ok(SearchSpec {
+        command: command_line(args, &foods, &rel),
+        version: env!("CARGO_PKG_VERSION").to_string(),
+        inputs,
+        foods: starts,
+        dims: vec![dim("phi_x", PHI_X), dim("phi_z", PHI_Z)],
+        starts: vec![dmp.to_vec()],
+        restarts: args.restarts,
+        generations: args.generations,
+        population: args.population,
+        sigma: SIGMA,
+        seeds: (1..=args.seeds).collect(),
+        limits: Limits {
+            slices: args.slices,
+            thickness_m: thickness,
+            tolerance_m: TOLERANCE_M,
+            max_force_n: sim.safety.max_force,
+            penalty_s: trial::TRIAL_PER_SLICE_S,
+        },
+    })
+}
+
+/// Paths as the project names them: relative to its root where they lie inside it, so that a
+/// command and its hashes read the same on every machine that has the checkout elsewhere.
+struct Relative {
+    root: PathBuf,
+}
+
+impl Relative {
+    fn new(root: &Path) -> Relative {
+        Relative {
+            root: root.canonicalize().unwrap_or_else(|_| root.to_path_buf()),
+        }
+    }
+
+    fn of(&self, p: &Path) -> String {
         let abs = p.canonicalize().unwrap_or_else(|_| p.to_path_buf());
-        let root = root.canonicalize().unwrap_or_else(|_| root.clone());
-        abs.strip_prefix(&root)
+        abs.strip_prefix(&self.root)
             .map(|r| r.display().to_string())
             .unwrap_or_else(|_| p.display().to_string())
-    };
+    }
+}
+
+/// Each food's file (hashed) and current φ, and the thickness the tree asks for.
+fn food_starts(
+    args: &Args,
+    root: &Path,
+    foods: &[String],
+) -> Result<(Vec<Input>, Vec<FoodStart>, f64), CliError> {
     let mut inputs = Vec::new();
     let mut starts = Vec::new();
     let mut thickness = None;
-    let mut max_force = None;
-    for food in &foods {
+    for food in foods {
         let probe = TrialSpec {
             tree: &args.tree,
             robot: &args.robot,
@@ -400,8 +406,7 @@ fn spec(args: &Args) -> Result<SearchSpec, CliError> {
             )));
         };
         let path = root.join(&file);
-        let text = std::fs::read_to_string(&path)
-            .map_err(|e| CliError::BadInput(format!("{}: cannot read: {e}", path.display())))?;
+        let text = read_text(&path)?;
         let parsed =
             FoodFile::from_str(&text, &path).map_err(|e| CliError::BadInput(e.to_string()))?;
         inputs.push(Input::new(&file, text.as_bytes()));
@@ -411,48 +416,62 @@ fn spec(args: &Args) -> Result<SearchSpec, CliError> {
             start: vec![parsed.dmp.phi_x, parsed.dmp.phi_z],
         });
         thickness = Some(facts.thickness);
-        if max_force.is_none() {
-            let sim = sous_sim::SimSetup::from_file(&args.robot)
-                .map_err(|e| CliError::BadInput(format!("{}: {e}", args.robot.display())))?;
-            max_force = Some(sim.safety.max_force);
-        }
     }
-    // The tree with the files beside it (its includes), the setup with its URDF, and the DMP: what
-    // a trial reads besides the food.
-    let mut others = Vec::new();
-    for (file, exts) in [(&args.tree, &["ron"][..]), (&args.robot, &["ron", "urdf"][..])] {
-        let dir = file.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let thickness = thickness.ok_or_else(|| CliError::BadInput("no food to tune".into()))?;
+    Ok((inputs, starts, thickness))
+}
+
+/// What a trial reads besides the food, hashed: the tree with the files beside it (its includes),
+/// the setup with its URDF, and the DMP.
+fn setup_inputs(args: &Args, root: &Path, rel: &Relative) -> Result<Vec<Input>, CliError> {
+    let mut files = Vec::new();
+    for (file, exts) in [
+        (&args.tree, &["ron"][..]),
+        (&args.robot, &["ron", "urdf"][..]),
+    ] {
+        let dir = file
+            .parent()
+            .filter(|d| !d.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
         let entries = std::fs::read_dir(dir)
             .map_err(|e| CliError::BadInput(format!("{}: cannot read: {e}", dir.display())))?;
         for e in entries.flatten() {
             let p = e.path();
             if p.extension().is_some_and(|x| exts.iter().any(|e| x == *e)) {
-                others.push(p);
+                files.push(p);
             }
         }
-        if !others.iter().any(|p| p.file_name() == file.file_name()) {
-            others.push(file.clone());
+        if !files.iter().any(|p| p.file_name() == file.file_name()) {
+            files.push(file.clone());
         }
     }
-    others.push(root.join(sous_slice_dmp::skill::DEFAULT_DMP));
-    let mut others: Vec<(String, PathBuf)> = others.into_iter().map(|p| (rel(&p), p)).collect();
-    others.sort();
-    others.dedup_by(|a, b| a.0 == b.0);
-    for (name, path) in others {
-        let bytes = std::fs::read(&path)
-            .map_err(|e| CliError::BadInput(format!("{}: cannot read: {e}", path.display())))?;
-        inputs.push(Input::new(&name, &bytes));
-    }
-    let dmp = trial::dmp_phi(&root)?;
-    let mut command = format!(
-        "sous tune {}",
-        match &foods[..] {
-            [one] => format!("--food {one}"),
-            many => format!("--foods {}", many.join(",")),
-        }
+    files.push(root.join(sous_slice_dmp::skill::DEFAULT_DMP));
+    let mut named: Vec<(String, PathBuf)> = files.into_iter().map(|p| (rel.of(&p), p)).collect();
+    named.sort();
+    named.dedup_by(|a, b| a.0 == b.0);
+    named
+        .into_iter()
+        .map(|(name, path)| {
+            let bytes = std::fs::read(&path)
+                .map_err(|e| CliError::BadInput(format!("{}: cannot read: {e}", path.display())))?;
+            Ok(Input::new(&name, &bytes))
+        })
+        .collect()
+}
+
+/// The command that runs this search again, without its sharding and output flags: the provenance
+/// written into the food files, and what every shard of one search must agree on.
+fn command_line(args: &Args, foods: &[String], rel: &Relative) -> String {
+    let mut command = match foods {
+        [one] => format!("sous tune --food {one}"),
+        many => format!("sous tune --foods {}", many.join(",")),
+    };
+    command += &format!(
+        " --tree {} --robot {} --slices {}",
+        rel.of(&args.tree),
+        rel.of(&args.robot),
+        args.slices
     );
-    command += &format!(" --tree {} --robot {}", rel(&args.tree), rel(&args.robot));
-    command += &format!(" --slices {}", args.slices);
     if let Some(t) = args.thickness {
         command += &format!(" --thickness {}", sous_api::format_float(t));
     }
@@ -460,39 +479,13 @@ fn spec(args: &Args) -> Result<SearchSpec, CliError> {
         " --seeds {} --restarts {} --generations {} --population {}",
         args.seeds, args.restarts, args.generations, args.population
     );
-    Ok(SearchSpec {
-        command,
-        version: env!("CARGO_PKG_VERSION").to_string(),
-        inputs,
-        foods: starts,
-        dims: vec![
-            Dim {
-                name: "phi_x".into(),
-                lo: PHI_X.0,
-                hi: PHI_X.1,
-                decimals: PHI_DECIMALS,
-            },
-            Dim {
-                name: "phi_z".into(),
-                lo: PHI_Z.0,
-                hi: PHI_Z.1,
-                decimals: PHI_DECIMALS,
-            },
-        ],
-        starts: vec![dmp.to_vec()],
-        restarts: args.restarts,
-        generations: args.generations,
-        population: args.population,
-        sigma: SIGMA,
-        seeds: (1..=args.seeds).collect(),
-        limits: Limits {
-            slices: args.slices,
-            thickness_m: thickness.unwrap_or(0.01),
-            tolerance_m: TOLERANCE_M,
-            max_force_n: max_force.unwrap_or(f64::INFINITY),
-            penalty_s: trial::TRIAL_PER_SLICE_S,
-        },
-    })
+    command
+}
+
+/// A text file, or bad input naming it.
+fn read_text(path: &Path) -> Result<String, CliError> {
+    std::fs::read_to_string(path)
+        .map_err(|e| CliError::BadInput(format!("{}: cannot read: {e}", path.display())))
 }
 
 /// `--food`, or `--foods all|LIST`: names checked, files present, `all` the cuttable ones.
@@ -590,8 +583,7 @@ fn write_back(path: &Path, spec: &SearchSpec, a: &FoodAnswer, date: &str) -> Cli
     let Some(after) = &a.after else {
         return Ok(());
     };
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| CliError::BadInput(format!("{}: cannot read: {e}", path.display())))?;
+    let text = read_text(path)?;
     let old = FoodFile::from_str(&text, path).map_err(|e| CliError::BadInput(e.to_string()))?;
     let dmp = DmpParams {
         phi_x: after.x[0],

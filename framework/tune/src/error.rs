@@ -18,6 +18,14 @@ pub enum TuneError {
         /// Why it could not run.
         message: String,
     },
+    /// A unit that is not one of the search's (`SearchSpec::units` gives them).
+    #[error("unit {index} ({food}) is not a unit of this search")]
+    Unit {
+        /// The food the unit names.
+        food: String,
+        /// Its index.
+        index: usize,
+    },
 }
 
 /// A `--shard K/N` that does not name one of N shards.
@@ -101,6 +109,14 @@ pub enum MergeError {
         missing: Vec<u32>,
         /// The shard count.
         count: u32,
+    },
+    /// A file's points do not have one finite value per searched parameter.
+    #[error("{path}: not a result of this search's parameters: {why}")]
+    Shape {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        why: String,
     },
     /// A file's results are not those of its shard.
     #[error("{path}: its results are not those of shard {index}/{count} ({why})")]

@@ -209,29 +209,15 @@ pub fn run_unit<E>(
 where
     E: Fn(&str, &[f64], u64) -> Result<Episode, String> + Sync,
 {
-    let food = &spec.foods[unit.food_index];
-    let try_all = |xs: &[Vec<f64>]| -> Result<Vec<Score>, TuneError> {
-        let pairs: Vec<(usize, u64)> = (0..xs.len())
-            .flat_map(|i| spec.seeds.iter().map(move |&s| (i, s)))
-            .collect();
-        let episodes: Vec<Episode> = pairs
-            .par_iter()
-            .map(|&(i, seed)| {
-                let e = evaluate(&food.name, &xs[i], seed).map_err(|message| TuneError::Trial {
-                    food: food.name.clone(),
-                    seed,
-                    x: xs[i].clone(),
-                    message,
-                });
-                on_episode();
-                e
-            })
-            .collect::<Result<_, _>>()?;
-        Ok(episodes
-            .chunks(spec.seeds.len().max(1))
-            .map(|trials| spec.limits.score(trials))
-            .collect())
-    };
+    let food = spec
+        .foods
+        .get(unit.food_index)
+        .filter(|f| f.name == unit.food)
+        .ok_or_else(|| TuneError::Unit {
+            food: unit.food.clone(),
+            index: unit.index,
+        })?;
+    let try_all = |xs: &[Vec<f64>]| score_batch(spec, food, xs, evaluate, on_episode);
     let mut episodes = 0u64;
     let mut failed_episodes = 0u64;
     let mut baseline = None;
@@ -315,6 +301,45 @@ where
         generations,
         history,
     })
+}
+
+/// The scores of candidates `xs` of `food`, each tried on every seed of the spec. The trials
+/// (candidates × seeds) run in parallel on the current rayon pool and are collected in that order
+/// before anything is scored, so the scores do not depend on the number of threads.
+fn score_batch<E>(
+    spec: &SearchSpec,
+    food: &FoodStart,
+    xs: &[Vec<f64>],
+    evaluate: &E,
+    on_episode: &(dyn Fn() + Sync),
+) -> Result<Vec<Score>, TuneError>
+where
+    E: Fn(&str, &[f64], u64) -> Result<Episode, String> + Sync,
+{
+    if spec.seeds.is_empty() {
+        // No trial: every candidate scores as infeasible, one score per candidate all the same.
+        return Ok(xs.iter().map(|_| spec.limits.score(&[])).collect());
+    }
+    let pairs: Vec<(usize, u64)> = (0..xs.len())
+        .flat_map(|i| spec.seeds.iter().map(move |&s| (i, s)))
+        .collect();
+    let episodes: Vec<Episode> = pairs
+        .par_iter()
+        .map(|&(i, seed)| {
+            let e = evaluate(&food.name, &xs[i], seed).map_err(|message| TuneError::Trial {
+                food: food.name.clone(),
+                seed,
+                x: xs[i].clone(),
+                message,
+            });
+            on_episode();
+            e
+        })
+        .collect::<Result<_, _>>()?;
+    Ok(episodes
+        .chunks(spec.seeds.len().max(1))
+        .map(|trials| spec.limits.score(trials))
+        .collect())
 }
 
 /// Runs `units` (all of a spec's, or a shard's), in parallel with each other and within each, on the
@@ -482,6 +507,21 @@ pub(crate) mod tests {
                 .install(|| run_units(&s, &s.units(), &fake, &|| ()).unwrap())
         };
         assert_eq!(on(1), on(4));
+    }
+
+    #[test]
+    fn a_foreign_unit_is_refused_and_no_seeds_means_nothing_feasible() {
+        let s = spec(1);
+        let mut u = s.units().remove(0);
+        u.food = "kiwi".into();
+        let e = run_unit(&s, &u, &fake, &|| ()).unwrap_err();
+        assert!(matches!(e, TuneError::Unit { index: 0, .. }), "{e}");
+        let none = SearchSpec {
+            seeds: vec![],
+            ..s.clone()
+        };
+        let results = run_units(&none, &none.units(), &fake, &|| ()).unwrap();
+        assert!(answer(&none, &results).iter().all(|a| a.after.is_none()));
     }
 
     #[test]

@@ -169,6 +169,7 @@ pub fn merge(files: &[(PathBuf, ShardFile)]) -> Result<(SearchSpec, Vec<UnitResu
             });
         }
         *slot = Some(path);
+        check_shape(path, f)?;
         check_units(path, f)?;
     }
     let missing: Vec<u32> = (1..=count)
@@ -189,6 +190,39 @@ pub fn merge(files: &[(PathBuf, ShardFile)]) -> Result<(SearchSpec, Vec<UnitResu
         first.spec.clone(),
         results.into_iter().map(|(_, r)| r).collect(),
     ))
+}
+
+/// Every point of a file has one finite value per searched parameter: a file edited by hand (or
+/// cut short) is refused here rather than misread later.
+fn check_shape(path: &Path, f: &ShardFile) -> Result<(), MergeError> {
+    let n = f.spec.dims.len();
+    let bad = |why: String| MergeError::Shape {
+        path: path.to_path_buf(),
+        why,
+    };
+    let fits = |x: &[f64]| x.len() == n && x.iter().all(|v| v.is_finite());
+    if n == 0 {
+        return Err(bad("it searches no parameter".into()));
+    }
+    if let Some(food) = f.spec.foods.iter().find(|food| !fits(&food.start)) {
+        return Err(bad(format!(
+            "the start of {} is not {n} numbers",
+            food.name
+        )));
+    }
+    if f.spec.starts.iter().any(|x| !fits(x)) {
+        return Err(bad(format!("a restart's start is not {n} numbers")));
+    }
+    for r in &f.units {
+        let points = [&r.baseline, &r.best, &r.lowest];
+        if points.into_iter().flatten().any(|e| !fits(&e.x)) {
+            return Err(bad(format!(
+                "a point of {} restart {} is not {n} numbers",
+                r.food, r.restart
+            )));
+        }
+    }
+    Ok(())
 }
 
 /// A shard's results must be its units', in order.
@@ -338,6 +372,10 @@ mod tests {
             merge(&tampered).unwrap_err(),
             MergeError::Units { index: 1, .. }
         ));
+        let mut cut = files.clone();
+        cut[1].1.units[0].best.as_mut().unwrap().x.pop();
+        let e = merge(&cut).unwrap_err();
+        assert!(matches!(e, MergeError::Shape { .. }), "{e}");
         let mut recount = files;
         recount[2].1.shard.count = 4;
         assert!(matches!(
