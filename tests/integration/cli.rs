@@ -327,11 +327,12 @@ fn bench_cutting_prints_a_time_per_slice_for_each_food() {
         .lines()
         .find(|l| l.starts_with("carrot"))
         .unwrap_or_else(|| panic!("{stdout}"));
+    // food, paper set, the paper's two figures and change, then the simulator's columns.
     let cells: Vec<&str> = row.split_whitespace().collect();
-    let fixed: f64 = cells[1].parse().unwrap_or_else(|_| panic!("{row}"));
+    let fixed: f64 = cells[5].parse().unwrap_or_else(|_| panic!("{row}"));
     assert!(fixed > 0.1 && fixed < 30.0, "{row}");
     assert_eq!(
-        cells[3], "3.98",
+        cells[2], "3.98",
         "the paper's figure is shown next to ours: {row}"
     );
 }
