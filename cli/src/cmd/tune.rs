@@ -20,9 +20,10 @@ pub const MAX_EPISODES: u64 = 1_000_000;
 /// spans a food 8 cm across (the Table II foods are narrower).
 pub const PHI_X: (f64, f64) = (0.0, 6.0);
 /// φ₁ᶻ, the height displacement per stroke (cm): from 2 mm, below which a stroke barely sinks and
-/// the tree's stall watchdog (2 mm in 6 s) fails it, to 6 cm, more than the height of the Table II
-/// foods, so that one stroke can go through.
-pub const PHI_Z: (f64, f64) = (0.2, 6.0);
+/// the tree's stall watchdog (2 mm in 6 s) fails it, to the most a DMP file accepts (10 cm). A
+/// stroke's duration is fixed, so a deeper one is a faster descent: with 6 cm as the top the
+/// search ended there for carrot, and the force limit, not a bound, should say how fast.
+pub const PHI_Z: (f64, f64) = (0.2, sous_slice_dmp::dmp::limits::PHI_CM);
 /// Decimal places of φ (cm): 0.1 mm, below what a stroke can resolve.
 pub const PHI_DECIMALS: u32 = 2;
 /// Initial CMA-ES step, as a fraction of each parameter's range.
