@@ -28,6 +28,11 @@ pub const PHI_Z: (f64, f64) = (0.2, sous_slice_dmp::dmp::limits::PHI_CM);
 pub const PHI_DECIMALS: u32 = 2;
 /// Initial CMA-ES step, as a fraction of each parameter's range.
 pub const SIGMA: f64 = 0.25;
+/// The peak force a tuned φ may reach on the search's seeds, as a fraction of the setup's safety
+/// limit: the food instances of other seeds push harder now and then (a φ tuned to stay below
+/// 50 N on three seeds reached 55 N on one of five others), and a φ must not bring a run to a
+/// safety stop.
+pub const FORCE_MARGIN: f64 = 0.8;
 /// Largest error of a slice's thickness (m).
 pub const TOLERANCE_M: f64 = 0.001;
 
@@ -352,7 +357,7 @@ fn spec(args: &Args) -> Result<SearchSpec, CliError> {
             slices: args.slices,
             thickness_m: thickness,
             tolerance_m: TOLERANCE_M,
-            max_force_n: sim.safety.max_force,
+            max_force_n: FORCE_MARGIN * sim.safety.max_force,
             penalty_s: trial::TRIAL_PER_SLICE_S,
         },
     })
