@@ -268,6 +268,12 @@ fn hostile_urdfs_exit_2_located_in_the_urdf() {
 #[test]
 fn hostile_food_files_exit_2_naming_the_field() {
     let cucumber = std::fs::read_to_string(root().join("foods/cucumber.ron")).unwrap();
+    // Whatever value `sous tune` last wrote: `phi_x: <number>`.
+    let phi_x = cucumber[cucumber.find("phi_x: ").unwrap()..]
+        .split(',')
+        .next()
+        .unwrap()
+        .to_string();
     let foods = scratch();
     let mut table = Vec::new();
     for (name, from, to, says) in [
@@ -289,7 +295,7 @@ fn hostile_food_files_exit_2_naming_the_field() {
             "density: (NaN, 940, 1100)",
             "material.density",
         ),
-        ("phi", "phi_x: 1.0", "phi_x: inf", "dmp.phi_x"),
+        ("phi", phi_x.as_str(), "phi_x: inf", "dmp.phi_x"),
     ] {
         assert!(cucumber.contains(from), "{from}");
         let text = cucumber

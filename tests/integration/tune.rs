@@ -205,7 +205,13 @@ fn tune_writes_phi_and_its_provenance_into_the_food_file_keeping_the_rest() {
         a["after"]["score"]["value"].as_f64().unwrap()
     );
     assert_eq!(tuned.before, (old.dmp.phi_x, old.dmp.phi_z));
-    assert_eq!(tuned.previous_source, old.dmp.source);
+    // The source of the values before any search, however often the food was tuned since.
+    let original = old
+        .dmp
+        .tuned
+        .as_ref()
+        .map_or(&old.dmp.source, |t| &t.previous_source);
+    assert_eq!(&tuned.previous_source, original);
     assert_eq!(tuned.seeds, vec![1]);
     assert_eq!(tuned.episodes, a["episodes"].as_u64().unwrap());
     assert!(

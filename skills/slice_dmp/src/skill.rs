@@ -64,6 +64,18 @@ pub struct Params {
     /// Axes of the displacement: world (X lateral, Z up) or the knife's start pose.
     #[param(choice("world", "tool"), default = "world")]
     pub frame: String,
+    /// Blackboard key of a stored pose (the board) over which the knife lands slowly: within
+    /// `landing` of its height the target descends at most at `landing_speed`, so that a knife that
+    /// breaks through a round food's bottom meets the board at that speed, not at a deep stroke's.
+    #[param(key)]
+    #[serde(default)]
+    pub floor_key: Option<String>,
+    /// Height (m) above the `floor_key` pose where the landing begins.
+    #[param(default = 0.02, min = 0.0, max = 0.2)]
+    pub landing: f64,
+    /// Largest descent speed (m/s) of the target in the landing zone.
+    #[param(default = 0.02, min = 0.001, max = 0.25)]
+    pub landing_speed: f64,
 }
 
 /// The φ of a food file (`foods/*.ron`, read with `sous-food`): its `dmp.phi_x` and `dmp.phi_z`.
@@ -90,6 +102,19 @@ pub struct SliceDmpSkill {
     tool_frame: bool,
     start_pose: Isometry3<f64>,
     last_board_phi: Option<[f64; 2]>,
+    landing: Option<Landing>,
+}
+
+/// The slow descent of the target over a stored floor.
+#[derive(Debug, Clone, Copy)]
+struct Landing {
+    key: KeyId,
+    height: f64,
+    speed: f64,
+    /// Height of the zone's top (world z), found at start.
+    top: f64,
+    /// The last commanded target height.
+    last_z: f64,
 }
 
 impl SliceDmpSkill {
@@ -112,7 +137,21 @@ impl SliceDmpSkill {
             tool_frame,
             start_pose: Isometry3::identity(),
             last_board_phi: None,
+            landing: None,
         })
+    }
+
+    /// Lands the knife slowly over the pose stored at `key`: within `height` (m) above it the target
+    /// descends at most at `speed` (m/s).
+    pub fn with_landing(mut self, key: KeyId, height: f64, speed: f64) -> Self {
+        self.landing = Some(Landing {
+            key,
+            height,
+            speed,
+            top: f64::NEG_INFINITY,
+            last_z: 0.0,
+        });
+        self
     }
 
     /// The stroke chain being rolled out.
@@ -169,6 +208,16 @@ impl Skill for SliceDmpSkill {
             .get(arm)
             .ok_or_else(|| NodeError::new(format!("no arm with index {arm}")))?;
         self.start_pose = state.pose;
+        if let Some(l) = self.landing.as_mut() {
+            let Some(Value::Pose(floor)) = ctx.blackboard.get(l.key) else {
+                return Err(NodeError::new(format!(
+                    "blackboard `{}` holds no pose yet: the floor to land on has not been found",
+                    ctx.blackboard.name(l.key)
+                )));
+            };
+            l.top = floor.translation.vector.z + l.height;
+            l.last_z = state.pose.translation.vector.z;
+        }
         if (ctx.dt - self.chain.dt()).abs() > 1e-12 {
             // Rebuilding allocates, but only when the control period differs from the one at build.
             let dmp = self.chain.dmp().clone();
@@ -197,8 +246,16 @@ impl Skill for SliceDmpSkill {
             .get(arm)
             .copied()
             .unwrap_or_else(|| ArmCommand::hold(self.start_pose));
-        ctx.commands
-            .set(arm, base.with_target(self.command(sample.offset)))?;
+        let mut target = self.command(sample.offset);
+        if let Some(l) = self.landing.as_mut() {
+            let z = &mut target.translation.vector.z;
+            if *z < l.top {
+                // Down at most at the landing speed, and from above the zone only to its top.
+                *z = z.max((l.last_z - l.speed * ctx.dt).min(l.top.max(*z)));
+            }
+            l.last_z = *z;
+        }
+        ctx.commands.set(arm, base.with_target(target))?;
         Ok(if sample.finished {
             Status::Success
         } else {
@@ -254,9 +311,17 @@ pub fn build(p: Params, ctx: &mut BuildContext<'_>) -> Result<SliceDmpSkill, Bui
     // φ on the blackboard is an override: FoodNet (or the tree) may write it, and until something
     // does the configured φ holds, so nothing has to write it.
     let key = ctx.reads_if_set("phi_key", &p.phi_key, ValueType::Vector)?;
+    let floor = match &p.floor_key {
+        Some(k) => Some(ctx.reads("floor_key", k, ValueType::Pose)?),
+        None => None,
+    };
     let dt = ctx.backend().control_period;
-    SliceDmpSkill::new(dmp, arm, phi, dt, key, p.strokes, frame_tool)
-        .map_err(|e| BuildError::new(e.to_string()))
+    let skill = SliceDmpSkill::new(dmp, arm, phi, dt, key, p.strokes, frame_tool)
+        .map_err(|e| BuildError::new(e.to_string()))?;
+    Ok(match floor {
+        Some(key) => skill.with_landing(key, p.landing, p.landing_speed),
+        None => skill,
+    })
 }
 
 /// The `sous.dmp` package: registers `dmp.slice_dmp`.
