@@ -546,6 +546,12 @@ mod tests {
     fn hostile_values_are_refused_naming_the_field() {
         let path = foods_dir().join("cucumber.ron");
         let text = std::fs::read_to_string(&path).expect("cucumber");
+        // Whatever value `sous tune` last wrote there: `phi_x: <number>`.
+        let phi_x = text[text.find("phi_x: ").expect("phi_x")..]
+            .split(',')
+            .next()
+            .unwrap_or_default()
+            .to_string();
         for (from, to, says) in [
             (
                 "diameter: (42, 35, 50)",
@@ -578,7 +584,7 @@ mod tests {
                 "material.membrane_tension",
             ),
             ("loss_factor: 0.1", "loss_factor: -inf", "loss_factor"),
-            ("phi_x: 1.0", "phi_x: 1e300", "dmp.phi_x"),
+            (phi_x.as_str(), "phi_x: 1e300", "dmp.phi_x"),
             (
                 "name: \"cucumber\"",
                 "name: \"../../etc/passwd\"",
