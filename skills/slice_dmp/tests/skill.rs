@@ -38,6 +38,8 @@ fn params(extra: &str) -> String {
         ("phi_key", "\"phi\"".to_string()),
         ("strokes", "0".to_string()),
         ("frame", "\"world\"".to_string()),
+        ("landing", "0.02".to_string()),
+        ("landing_speed", "0.02".to_string()),
     ];
     for kv in extra.split(';').filter(|s| !s.is_empty()) {
         let (k, v) = kv.split_once('=').expect("k=v");
@@ -196,6 +198,36 @@ fn a_phi_on_the_blackboard_takes_over_from_the_next_stroke() {
 }
 
 #[test]
+fn over_the_floor_the_knife_lands_at_the_landing_speed() {
+    // A 10 cm stroke plunges; the board lies 8 cm under the start, the landing zone 2 cm above it.
+    let mut r = rig("phi_x=1.0;phi_z=10.0;floor_key=\"board\"").expect("builds");
+    let key = r.blackboard.key("board").expect("declared at build");
+    let mut board = start_pose();
+    board.translation.z -= 0.08;
+    r.blackboard.set(key, Value::Pose(board)).expect("pose");
+    let out = r.run(steps_per_stroke(), true);
+    let dt = backend().control_period;
+    let zs: Vec<f64> = out.iter().map(|(p, _)| p.translation.z).collect();
+    let top = board.translation.z + 0.02;
+    let speed = |w: &[f64]| (w[0] - w[1]) / dt;
+    assert!(
+        zs.windows(2).any(|w| w[1] > top && speed(w) > 0.05),
+        "above the zone the stroke descends fast"
+    );
+    for w in zs.windows(2).filter(|w| w[1] < top - 1e-9) {
+        assert!(
+            speed(w) <= 0.02 + 1e-9,
+            "{} m/s in the landing zone",
+            speed(w)
+        );
+    }
+    assert!(
+        zs.iter().any(|z| *z < top - 0.005),
+        "the target goes on down into the zone"
+    );
+}
+
+#[test]
 fn a_limited_skill_succeeds_after_its_strokes() {
     let mut r = rig("strokes=1").expect("builds");
     let per = steps_per_stroke();
@@ -225,14 +257,21 @@ fn foods() -> std::path::PathBuf {
 
 #[test]
 fn phi_comes_from_the_food_files_dmp_section() {
-    let phi = phi_from_food_file(&foods().join("cucumber.ron")).expect("phi");
-    assert_eq!((phi.x, phi.z), (1.0, 2.5));
+    let path = foods().join("cucumber.ron");
+    let phi = phi_from_food_file(&path).expect("phi");
+    // Whatever `sous tune` last wrote into the file's `dmp` section.
+    let food = sous_food::FoodFile::from_file(&path).expect("cucumber");
+    assert_eq!((phi.x, phi.z), (food.dmp.phi_x, food.dmp.phi_z));
     // The skill built from a food file uses its φ: a stroke goes down phi_z.
     let mut r = rig("phi_from=\"../../foods/cucumber.ron\"").expect("builds");
     let per = steps_per_stroke();
     let out = r.run(per, true);
     let dz = out[per - 1].0.translation.z - start_pose().translation.z;
-    assert!((dz + 0.025).abs() < 0.5e-3, "phi_z 2.5 cm per stroke: {dz}");
+    assert!(
+        (dz + phi.z / 100.0).abs() < 0.5e-3,
+        "phi_z {} cm per stroke: {dz}",
+        phi.z
+    );
 }
 
 #[test]
