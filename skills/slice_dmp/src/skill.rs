@@ -10,6 +10,11 @@
 //! `phi_x`/`phi_z`, and at run time from the blackboard key `phi_key` (a vector `[phi_x, phi_z]`,
 //! where FoodNet writes them). A value that appears on the blackboard while
 //! the skill runs takes effect at the next stroke.
+//!
+//! With `floor_key` (a stored pose: the board) the target descends at most at `landing_speed` once
+//! it is within `landing` of that height. A deep stroke that breaks through a food's round bottom
+//! then carries the knife onto the board at that speed, not at the stroke's; above the zone the
+//! stroke is left as it is.
 
 use nalgebra::{Isometry3, Vector3};
 use serde::Deserialize;
