@@ -157,6 +157,13 @@ fn two_shards_merged_equal_one_run_and_wrong_sets_of_shards_are_refused() {
         merge(&[&s1, &dir.join("nowhere.json")], &[]),
         "nowhere.json: cannot read",
     );
+    // An endless device is read only up to the cap, not until memory runs out.
+    if Path::new("/dev/zero").exists() {
+        refused(
+            merge(&[&s1, Path::new("/dev/zero")], &[]),
+            "/dev/zero: cannot read",
+        );
+    }
     // A food file edited after the shards ran: its φ would be written over a file they did not see.
     let food = dir.join("foods/carrot.ron");
     let text = std::fs::read_to_string(&food).unwrap();

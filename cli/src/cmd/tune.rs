@@ -230,8 +230,7 @@ fn merge(args: &Args) -> CliResult {
     // The food files are about to be written: they must be those the shards started from.
     for input in &spec.inputs {
         let path = root.join(&input.path);
-        let bytes = std::fs::read(&path)
-            .map_err(|e| CliError::BadInput(format!("{}: cannot read: {e}", path.display())))?;
+        let bytes = read_bytes(&path)?;
         if Input::new(&input.path, &bytes) != *input {
             return Err(CliError::BadInput(format!(
                 "{}: changed since the shards ran (its hash differs from the one they recorded)",
@@ -458,8 +457,7 @@ fn setup_inputs(args: &Args, root: &Path, rel: &Relative) -> Result<Vec<Input>, 
     named
         .into_iter()
         .map(|(name, path)| {
-            let bytes = std::fs::read(&path)
-                .map_err(|e| CliError::BadInput(format!("{}: cannot read: {e}", path.display())))?;
+            let bytes = read_bytes(&path)?;
             Ok(Input::new(&name, &bytes))
         })
         .collect()
@@ -488,9 +486,16 @@ fn command_line(args: &Args, foods: &[String], rel: &Relative) -> String {
     command
 }
 
-/// A text file, or bad input naming it.
+/// A text file, or bad input naming it; capped like every input sous reads, so that `/dev/zero`
+/// or a huge file is refused instead of read until memory runs out.
 fn read_text(path: &Path) -> Result<String, CliError> {
-    std::fs::read_to_string(path)
+    sous_api::input::read_text(path)
+        .map_err(|e| CliError::BadInput(format!("{}: cannot read: {e}", path.display())))
+}
+
+/// A file's bytes (to hash it), capped like [`read_text`].
+fn read_bytes(path: &Path) -> Result<Vec<u8>, CliError> {
+    sous_api::input::read_bytes_capped(path, sous_api::input::MAX_TEXT_BYTES)
         .map_err(|e| CliError::BadInput(format!("{}: cannot read: {e}", path.display())))
 }
 

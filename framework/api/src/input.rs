@@ -48,15 +48,18 @@ pub fn open_capped(path: &Path, limit: u64) -> io::Result<io::Take<std::fs::File
     Ok(file.take(limit.saturating_add(1)))
 }
 
-/// Reads a UTF-8 text file of at most `limit` bytes.
-pub fn read_text_capped(path: &Path, limit: u64) -> io::Result<String> {
+/// Reads a file of at most `limit` bytes, whatever it is (a device or a pipe is read only that far).
+pub fn read_bytes_capped(path: &Path, limit: u64) -> io::Result<Vec<u8>> {
     let mut reader = open_capped(path, limit)?;
     let mut bytes = Vec::new();
     reader.read_to_end(&mut bytes)?;
-    if bytes.len() as u64 > limit {
-        return Err(too_large(limit, None));
-    }
-    String::from_utf8(bytes).map_err(|e| {
+    check_reader_end(bytes.len() as u64, limit)?;
+    Ok(bytes)
+}
+
+/// Reads a UTF-8 text file of at most `limit` bytes.
+pub fn read_text_capped(path: &Path, limit: u64) -> io::Result<String> {
+    String::from_utf8(read_bytes_capped(path, limit)?).map_err(|e| {
         io::Error::new(
             io::ErrorKind::InvalidData,
             format!(

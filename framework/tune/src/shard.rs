@@ -105,9 +105,9 @@ impl ShardFile {
         }
     }
 
-    /// Reads a shard file.
+    /// Reads a shard file (capped like every input of sous: a device or a huge file is refused).
     pub fn read(path: &Path) -> Result<ShardFile, MergeError> {
-        let text = std::fs::read_to_string(path).map_err(|e| MergeError::Read {
+        let text = sous_api::input::read_text(path).map_err(|e| MergeError::Read {
             path: path.to_path_buf(),
             message: e.to_string(),
         })?;
