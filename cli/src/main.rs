@@ -38,6 +38,10 @@ enum Command {
     Bench(cmd::bench::Args),
     /// Search each food's slicing DMP parameters for the fastest reliable cut on the simulator.
     Tune(cmd::tune::Args),
+    /// Maintain a real robot: error recovery.
+    Robot(cmd::robot::Args),
+    /// Record demonstrations by guiding a real arm by hand.
+    Demo(cmd::demo::Args),
 }
 
 fn main() -> ExitCode {
@@ -71,6 +75,8 @@ fn main() -> ExitCode {
         Command::Dmp(args) => cmd::dmp::run(args),
         Command::Bench(args) => cmd::bench::run(args),
         Command::Tune(args) => cmd::tune::run(args),
+        Command::Robot(args) => cmd::robot::run(args),
+        Command::Demo(args) => cmd::demo::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

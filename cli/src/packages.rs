@@ -13,11 +13,12 @@ pub const PLUGIN_PATH_VAR: &str = "SOUS_PLUGIN_PATH";
 /// The registry of every built-in package plus the given plugins.
 pub fn registry(plugins: &[PathBuf]) -> Result<Registry, CliError> {
     let mut registry = Registry::with_core();
-    let packages: [&dyn Package; 4] = [
+    let packages: [&dyn Package; 5] = [
         &sous_slice_dmp::skill::DmpPackage,
         &sous_skills_motion::MotionPackage,
         &sous_monitors_force::ForcePackage,
         &sous_sim::SimPackage,
+        &sous_franka::FrankaPackage,
     ];
     for p in packages {
         let origin = Origin::Builtin {

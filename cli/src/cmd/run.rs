@@ -89,14 +89,16 @@ pub fn run(args: Args) -> CliResult {
     let mut executor = executor;
     while executor.step().is_none() {}
     let food_predicted = food_key.and_then(|k| executor.blackboard().text(k).map(str::to_string));
-    let (report, _backend) = executor.into_report();
-    let summary = summarize(
+    let (report, backend) = executor.into_report();
+    let mut summary = summarize(
         &tree_name,
         &info,
         &report,
         wall.elapsed().as_secs_f64(),
         food_predicted,
     );
+    summary.backend_figures = backend.figures().into_iter().collect();
+    drop(backend);
     print_table(&summary);
     if let Some(path) = &args.summary {
         let text =
@@ -209,6 +211,9 @@ fn print_table(s: &sous_framework::summary::RunSummary) {
     let reshaped = envelope_counts(&s.envelope);
     if !reshaped.is_empty() {
         say!("{:<22} {reshaped}", "envelope reshaped");
+    }
+    for (name, v) in &s.backend_figures {
+        say!("{:<22} {}", name, sous_api::format_float(*v));
     }
     if let Some(f) = &s.food_true {
         say!("{:<22} {f}", "food");

@@ -269,6 +269,11 @@ pub trait Backend: Send {
     fn ground_truth(&self) -> Option<GroundTruth> {
         None
     }
+    /// Figures of the run so far for its summary, by name (a real robot's control-loop timing and
+    /// `control_command_success_rate`); none by default.
+    fn figures(&self) -> Vec<(String, f64)> {
+        Vec::new()
+    }
 }
 
 impl<B: Backend + ?Sized> Backend for Box<B> {
@@ -290,6 +295,10 @@ impl<B: Backend + ?Sized> Backend for Box<B> {
 
     fn ground_truth(&self) -> Option<GroundTruth> {
         (**self).ground_truth()
+    }
+
+    fn figures(&self) -> Vec<(String, f64)> {
+        (**self).figures()
     }
 }
 
@@ -343,4 +352,69 @@ pub trait BackendKind: Send + Sync {
 
     /// Opens the robot of the setup file, ready to observe and step.
     fn open(&self, setup: &Path, options: &OpenOptions) -> Result<Box<dyn Backend>, SetupError>;
+
+    /// Clears the errors of a robot that stopped (a reflex, a collision) so that it can move
+    /// again (`sous robot recover`): every arm, or the one named. Returns one line per arm.
+    fn recover(&self, setup: &Path, arm: Option<&str>) -> Result<Vec<String>, MaintenanceError> {
+        let _ = (setup, arm);
+        Err(MaintenanceError::Unsupported(format!(
+            "{}: this kind of robot has no error recovery",
+            setup.display()
+        )))
+    }
+
+    /// Records strokes that a person guides the arm through by hand (`sous demo record`).
+    fn record_demonstrations(
+        &self,
+        setup: &Path,
+        request: &DemoRequest,
+    ) -> Result<Vec<Stroke>, MaintenanceError> {
+        let _ = request;
+        Err(MaintenanceError::Unsupported(format!(
+            "{}: this kind of robot cannot be guided by hand",
+            setup.display()
+        )))
+    }
+}
+
+/// What `sous demo record` asks of a backend.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DemoRequest {
+    /// The arm to guide.
+    pub arm: String,
+    /// Stop after this many strokes.
+    pub strokes: usize,
+    /// Stop after this many seconds, strokes or not.
+    pub max_time: f64,
+    /// Samples per second written for a stroke.
+    pub rate: f64,
+    /// A stroke starts when the tool moves faster than this (m/s) ...
+    pub start_speed: f64,
+    /// ... and ends when it has moved slower than `start_speed / 4` for this long (s).
+    pub still_time: f64,
+}
+
+/// One hand-guided stroke: the tool's position relative to where the stroke started, in the tool's
+/// frame at that moment (x along the blade, z up it), as `sous dmp fit` reads demonstrations.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Stroke {
+    /// Seconds since the stroke started.
+    pub t: Vec<f64>,
+    /// Positions (m).
+    pub xyz: Vec<[f64; 3]>,
+}
+
+/// Why a maintenance command (`sous robot recover`, `sous demo record`) failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum MaintenanceError {
+    /// The setup file or a request is wrong; nothing moved (exit 2).
+    #[error("{0}")]
+    BadInput(String),
+    /// The backend does not offer it (exit 2).
+    #[error("{0}")]
+    Unsupported(String),
+    /// The robot refused or failed (exit 1).
+    #[error("{0}")]
+    Failed(String),
 }

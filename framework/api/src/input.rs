@@ -103,6 +103,32 @@ pub fn check_range(field: &str, value: f64, min: f64, max: f64, unit: &str) -> R
     }
 }
 
+/// Reads a RON file of at most [`MAX_TEXT_BYTES`] into `T`. The error is one line for people:
+/// `path: cannot read: …`, or `path:line:col: …` where the text does not parse or does not match
+/// the schema.
+pub fn read_ron<T: for<'de> serde::Deserialize<'de>>(path: &Path) -> Result<T, String> {
+    let text = read_text(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+    parse_ron(&text, path)
+}
+
+/// Parses RON text into `T`; `path` names it in the error (`path:line:col: …`).
+pub fn parse_ron<T: for<'de> serde::Deserialize<'de>>(
+    text: &str,
+    path: &Path,
+) -> Result<T, String> {
+    ron::Options::default()
+        .from_str(text)
+        .map_err(|e: ron::error::SpannedError| {
+            format!(
+                "{}:{}:{}: {}",
+                path.display(),
+                e.span.start.line,
+                e.span.start.col,
+                e.code
+            )
+        })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

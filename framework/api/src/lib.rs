@@ -29,13 +29,13 @@ pub mod sensor;
 
 pub use backend::{
     ARM_JOINTS, ArmInfo, ArmState, AudioBlock, Backend, BackendDescription, BackendError,
-    BackendInfo, BackendKind, Capabilities, ClockKind, ContactState, GroundTruth, Jacobian,
-    JointInfo, MicInfo, Observation, OpenOptions, SetupError,
+    BackendInfo, BackendKind, Capabilities, ClockKind, ContactState, DemoRequest, GroundTruth,
+    Jacobian, JointInfo, MaintenanceError, MicInfo, Observation, OpenOptions, SetupError, Stroke,
 };
 pub use blackboard::{
     Blackboard, BlackboardError, ClassProbabilities, Event, EventKind, KeyId, Value, ValueType,
 };
-pub use motion::{ArmCommand, GripperCommand, Wrench};
+pub use motion::{ArmCommand, GripperCommand, Pose, Wrench};
 pub use nalgebra;
 pub use node::{
     ArmCommands, ArmWrite, BuildContext, BuildError, Condition, KeyAccess, KeyUse, Monitor,

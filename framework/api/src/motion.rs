@@ -1,6 +1,6 @@
 //! What the executor sends to an arm each cycle: a Cartesian impedance target.
 
-use nalgebra::{Isometry3, Vector3, Vector6};
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3, Vector6};
 use serde::{Deserialize, Serialize};
 
 /// A force (N) and torque (Nm) on the tool, in the world frame.
@@ -108,5 +108,26 @@ impl ArmCommand {
             && self.damping_ratio >= 0.0
             && self.feedforward.is_finite()
             && gripper_ok
+    }
+}
+
+/// A rigid pose: position (m) and roll, pitch, yaw (rad, URDF convention `Rz·Ry·Rx`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Pose {
+    /// Position (m).
+    pub xyz: [f64; 3],
+    /// Roll, pitch, yaw (rad).
+    #[serde(default)]
+    pub rpy: [f64; 3],
+}
+
+impl Pose {
+    /// As an isometry.
+    pub fn isometry(&self) -> Isometry3<f64> {
+        Isometry3::from_parts(
+            Translation3::new(self.xyz[0], self.xyz[1], self.xyz[2]),
+            UnitQuaternion::from_euler_angles(self.rpy[0], self.rpy[1], self.rpy[2]),
+        )
     }
 }

@@ -50,6 +50,10 @@ pub struct RunSummary {
     pub envelope: crate::safety::Adjustments,
     /// Leaves that failed with an error.
     pub errors: Vec<(String, String)>,
+    /// The backend's own figures (a real robot's control-loop timing, its
+    /// `control_command_success_rate`), by name; absent when it has none.
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub backend_figures: BTreeMap<String, f64>,
 }
 
 impl RunStatus {
@@ -93,5 +97,6 @@ pub fn summarize(
         halts: report.halts,
         envelope: report.envelope,
         errors: report.errors.clone(),
+        backend_figures: BTreeMap::new(),
     }
 }

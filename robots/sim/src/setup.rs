@@ -1,7 +1,6 @@
 //! The setup file (`robots/sim.ron`): arms, tools, board, microphones, food placement, sensor models and
 //! faults, with loading errors located at `file:line:col`.
 
-use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -76,26 +75,7 @@ pub(crate) fn parse_ron<T: for<'de> Deserialize<'de>>(
         })
 }
 
-/// A rigid pose: position (m) and roll, pitch, yaw (rad, URDF convention `Rz·Ry·Rx`).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Pose {
-    /// Position (m).
-    pub xyz: [f64; 3],
-    /// Roll, pitch, yaw (rad).
-    #[serde(default)]
-    pub rpy: [f64; 3],
-}
-
-impl Pose {
-    /// As an isometry.
-    pub fn isometry(&self) -> Isometry3<f64> {
-        Isometry3::from_parts(
-            Translation3::new(self.xyz[0], self.xyz[1], self.xyz[2]),
-            UnitQuaternion::from_euler_angles(self.rpy[0], self.rpy[1], self.rpy[2]),
-        )
-    }
-}
+pub use sous_api::Pose;
 
 /// One arm of the setup.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
