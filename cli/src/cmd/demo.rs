@@ -59,6 +59,25 @@ pub fn run(args: Args) -> CliResult {
     let entry = registry
         .backend_for(&a.robot)
         .map_err(|e| CliError::BadInput(e.message))?;
+    // The setup and the arm before anything else: both are bad input.
+    let description = entry
+        .backend
+        .describe(&a.robot)
+        .map_err(|e| CliError::BadInput(e.message))?;
+    if description.info.arm_index(&a.arm).is_none() {
+        let arms: Vec<&str> = description
+            .info
+            .arms
+            .iter()
+            .map(|x| x.name.as_str())
+            .collect();
+        return Err(CliError::BadInput(format!(
+            "{}: no arm named `{}` (the setup has {})",
+            a.robot.display(),
+            a.arm,
+            arms.join(", ")
+        )));
+    }
     // The output folder before the robot: a path that cannot be written is bad input.
     std::fs::create_dir_all(&a.out)
         .map_err(|e| CliError::BadInput(format!("{}: {e}", a.out.display())))?;

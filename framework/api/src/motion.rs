@@ -130,4 +130,23 @@ impl Pose {
             UnitQuaternion::from_euler_angles(self.rpy[0], self.rpy[1], self.rpy[2]),
         )
     }
+
+    /// Checks a pose a setup file states: each coordinate finite and within `max_position` (m) of
+    /// zero, each angle within a turn (±2π rad); the message names `field` and the component.
+    pub fn check(&self, field: &str, max_position: f64) -> Result<(), String> {
+        for (i, x) in self.xyz.iter().enumerate() {
+            crate::input::check_range(
+                &format!("{field}.xyz[{i}]"),
+                *x,
+                -max_position,
+                max_position,
+                "m",
+            )?;
+        }
+        let turn = std::f64::consts::TAU;
+        for (i, a) in self.rpy.iter().enumerate() {
+            crate::input::check_range(&format!("{field}.rpy[{i}]"), *a, -turn, turn, "rad")?;
+        }
+        Ok(())
+    }
 }

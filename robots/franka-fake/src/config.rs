@@ -244,6 +244,33 @@ fn check_finite(field: &'static str, what: &str, value: f64) -> Result<(), Inval
     }
 }
 
+/// Largest surface stiffness (N/m), surface damping (N·s/m), joint friction (Nm·s/rad) and wrench
+/// noise (N) a fake accepts: the contact stays stable in the arm's 4 kHz integration, and the
+/// noise below the force limits a run works with.
+const MAX_SURFACE_STIFFNESS: f64 = 1.0e7;
+const MAX_SURFACE_DAMPING: f64 = 1.0e3;
+const MAX_JOINT_FRICTION: f64 = 100.0;
+const MAX_WRENCH_NOISE: f64 = 100.0;
+/// Largest hand stiffness (N/m, Nm/rad) and damping (N·s/m, Nm·s/rad).
+const MAX_HAND_STIFFNESS: f64 = 1.0e4;
+const MAX_HAND_DAMPING: f64 = 1.0e3;
+
+fn check_at_most(
+    field: &'static str,
+    what: &str,
+    value: f64,
+    max: f64,
+    unit: &str,
+) -> Result<(), Invalid> {
+    if value > max {
+        return Err(invalid(
+            field,
+            format!("{what} = {value} is above {max} {unit}"),
+        ));
+    }
+    Ok(())
+}
+
 fn check_non_negative(field: &'static str, what: &str, value: f64) -> Result<(), Invalid> {
     check_finite(field, what, value)?;
     if value < 0.0 {
@@ -278,9 +305,45 @@ impl FakeConfig {
             check_finite("surface", "surface.z", surface.z)?;
             check_non_negative("surface", "surface.stiffness", surface.stiffness)?;
             check_non_negative("surface", "surface.damping", surface.damping)?;
+            // Above these the arm's 4 kHz integration of the contact is no longer stable.
+            check_at_most(
+                "surface",
+                "surface.z",
+                surface.z.abs(),
+                2.0,
+                "m from the base",
+            )?;
+            check_at_most(
+                "surface",
+                "surface.stiffness",
+                surface.stiffness,
+                MAX_SURFACE_STIFFNESS,
+                "N/m",
+            )?;
+            check_at_most(
+                "surface",
+                "surface.damping",
+                surface.damping,
+                MAX_SURFACE_DAMPING,
+                "N·s/m",
+            )?;
         }
         check_non_negative("joint_friction", "joint_friction", self.joint_friction)?;
+        check_at_most(
+            "joint_friction",
+            "joint_friction",
+            self.joint_friction,
+            MAX_JOINT_FRICTION,
+            "Nm·s/rad",
+        )?;
         check_non_negative("wrench_noise", "wrench_noise", self.wrench_noise)?;
+        check_at_most(
+            "wrench_noise",
+            "wrench_noise",
+            self.wrench_noise,
+            MAX_WRENCH_NOISE,
+            "N",
+        )?;
         check_transform("flange_to_nominal_ee", &self.flange_to_nominal_ee)?;
         if self.max_missed_commands == 0 {
             return Err(invalid(
@@ -343,7 +406,8 @@ impl FakeConfig {
 
     /// Reads, parses and validates a RON configuration file.
     pub fn load(path: &Path) -> Result<FakeConfig, FakeError> {
-        let text = std::fs::read_to_string(path).map_err(|e| FakeError::Io {
+        // Capped like every file sous reads: `/dev/zero` is refused, not read into memory.
+        let text = sous_api::input::read_text(path).map_err(|e| FakeError::Io {
             path: path.to_path_buf(),
             message: e.to_string(),
         })?;
@@ -381,6 +445,14 @@ impl HandGuide {
         ] {
             if !value.is_finite() || value < 0.0 {
                 return Err(format!("{name} = {value} must be finite and non-negative"));
+            }
+            let max = if name.ends_with("stiffness") {
+                MAX_HAND_STIFFNESS
+            } else {
+                MAX_HAND_DAMPING
+            };
+            if value > max {
+                return Err(format!("{name} = {value} is above {max}"));
             }
         }
         Ok(())

@@ -47,6 +47,17 @@ impl ArmSample {
     /// The sample of a robot state, for an arm whose base is at `base` in the world.
     pub fn from_state(state: &RobotState, model: &Model, base: &Isometry3<f64>, t: f64) -> Self {
         let (input, twist) = world_view(state, model, base);
+        ArmSample::new(state, &input, twist, t, LawFlags::default())
+    }
+
+    /// The sample of a state the control law saw as `input`, at `t`, with what its envelope did.
+    fn new(
+        state: &RobotState,
+        input: &LawInput,
+        twist: Vector6<f64>,
+        t: f64,
+        flags: LawFlags,
+    ) -> Self {
         ArmSample {
             t,
             q: state.q,
@@ -57,7 +68,7 @@ impl ArmSample {
             contact: state.cartesian_contact.map(|c| c != 0.0),
             jacobian: input.jacobian,
             success_rate: state.control_command_success_rate,
-            flags: LawFlags::default(),
+            flags,
         }
     }
 }
@@ -458,18 +469,13 @@ impl Cycle {
         let (input, twist) = world_view(state, &self.model, &self.base);
         let setpoint = *self.setpoint.read();
         let (tau, flags) = self.law.torques(&input, &setpoint, period.max(0.001));
-        self.sample.write(ArmSample {
-            t: started.duration_since(self.epoch).as_secs_f64(),
-            q: state.q,
-            dq: state.dq,
-            pose: input.pose,
+        self.sample.write(ArmSample::new(
+            state,
+            &input,
             twist,
-            external: input.external,
-            contact: state.cartesian_contact.map(|c| c != 0.0),
-            jacobian: input.jacobian,
-            success_rate: state.control_command_success_rate,
+            started.duration_since(self.epoch).as_secs_f64(),
             flags,
-        });
+        ));
         self.shared.stats.record_cycle(
             started.elapsed(),
             period,

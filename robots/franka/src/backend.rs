@@ -6,7 +6,7 @@
 use crate::arm::{ArmConnection, ArmLink, ArmSample};
 use crate::gripper::GripperLink;
 use crate::law::{LawLimits, Setpoint, Target};
-use crate::setup::{Address, CheckedSetup, Fci, Realtime};
+use crate::setup::CheckedSetup;
 use sous_api::{
     ArmCommand, ArmInfo, ArmState, Backend, BackendError, BackendInfo, Capabilities, ClockKind,
     MicInfo, Observation, SetupError, Wrench,
@@ -95,60 +95,23 @@ impl FrankaBackend {
         // The microphones first: a missing device or a wrong rate is bad input, before any arm
         // is connected.
         let mics = match &s.microphones {
-            Some(m) => {
-                let config = sous_mics::MicConfig {
-                    device: m.device.clone(),
-                    rate: m.rate,
-                    channels: m
-                        .channels
-                        .iter()
-                        .map(|c| sous_mics::MicChannel {
-                            name: c.name.clone(),
-                            channel: c.channel,
-                        })
-                        .collect(),
-                };
-                Some(
-                    sous_mics::Capture::open(&config, epoch)
-                        .map_err(|e| SetupError::new(format!("{path}: microphones: {e}")))?,
-                )
-            }
+            Some(m) => Some(
+                sous_mics::Capture::open(&m.config(), epoch)
+                    .map_err(|e| SetupError::new(format!("{path}: microphones: {e}")))?,
+            ),
             None => None,
         };
         let mut arms = Vec::with_capacity(s.arms.len());
         for (a, joints) in s.arms.iter().zip(&checked.joints) {
-            let mut fake = None;
-            let (address, realtime) = match &a.address {
-                Address::Robot(host) => (
-                    host.clone(),
-                    match s.realtime {
-                        Realtime::Enforce => franka::RealtimeConfig::Enforce,
-                        Realtime::Ignore => franka::RealtimeConfig::Ignore,
-                    },
-                ),
-                Address::Fake(config) => {
-                    let f =
-                        sous_franka_fake::FakeRobot::start((**config).clone()).map_err(|e| {
-                            SetupError::new(format!(
-                                "{path}: arm `{}`: the fake robot: {e}",
-                                a.name
-                            ))
-                        })?;
-                    let address = f.address();
-                    fake = Some(f);
-                    // A fake on loopback needs no real-time priority.
-                    (address, franka::RealtimeConfig::Ignore)
-                }
-            };
+            let reached = a
+                .reach(s.realtime)
+                .map_err(|e| SetupError::new(format!("{path}: {e}")))?;
             let limits = &s.safety;
             let connection = ArmConnection {
                 name: a.name.clone(),
-                address,
-                fci: match a.fci {
-                    Fci::V5 => franka::FciVersion::V5,
-                    Fci::V10 => franka::FciVersion::V10,
-                },
-                realtime,
+                address: reached.address,
+                fci: reached.fci,
+                realtime: reached.realtime,
                 base: a.base.isometry(),
                 flange_to_tool: a.tool.flange_to_tool.isometry(),
                 load: (a.tool.mass, a.tool.center_of_mass, a.tool.inertia),
@@ -185,7 +148,7 @@ impl FrankaBackend {
                 name: a.name.clone(),
                 link,
                 gripper,
-                fake,
+                fake: reached.fake,
                 sequence: 0,
             });
         }

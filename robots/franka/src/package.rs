@@ -4,7 +4,7 @@
 use crate::arm::{connect, isometry};
 use crate::backend::{FrankaBackend, backend_info};
 use crate::demo::Segmenter;
-use crate::setup::{Address, ArmSetup, CheckedSetup, Fci, FrankaSetup, Realtime};
+use crate::setup::{ArmSetup, CheckedSetup, FrankaSetup};
 use sous_api::{
     Backend, BackendDescription, BackendKind, DemoRequest, MaintenanceError, OpenOptions, Package,
     RegisterError, Registrar, SetupError, Stroke,
@@ -45,29 +45,12 @@ fn maintenance_connection(
     checked: &CheckedSetup,
     arm: &ArmSetup,
 ) -> Result<(franka::Robot, Option<sous_franka_fake::FakeRobot>), MaintenanceError> {
-    let fci = match arm.fci {
-        Fci::V5 => franka::FciVersion::V5,
-        Fci::V10 => franka::FciVersion::V10,
-    };
-    let (address, fake, realtime) = match &arm.address {
-        Address::Robot(host) => (
-            host.clone(),
-            None,
-            match checked.setup.realtime {
-                Realtime::Enforce => franka::RealtimeConfig::Enforce,
-                Realtime::Ignore => franka::RealtimeConfig::Ignore,
-            },
-        ),
-        Address::Fake(config) => {
-            let fake = sous_franka_fake::FakeRobot::start((**config).clone()).map_err(|e| {
-                MaintenanceError::Failed(format!("arm `{}`: the fake robot: {e}", arm.name))
-            })?;
-            (fake.address(), Some(fake), franka::RealtimeConfig::Ignore)
-        }
-    };
-    let robot = connect(&address, fci, realtime)
+    let reached = arm
+        .reach(checked.setup.realtime)
+        .map_err(MaintenanceError::Failed)?;
+    let robot = connect(&reached.address, reached.fci, reached.realtime)
         .map_err(|e| MaintenanceError::Failed(format!("arm `{}`: {e}", arm.name)))?;
-    Ok((robot, fake))
+    Ok((robot, reached.fake))
 }
 
 fn find_arm<'a>(checked: &'a CheckedSetup, name: &str) -> Result<&'a ArmSetup, MaintenanceError> {

@@ -141,6 +141,52 @@ pub struct ArmSetup {
     pub gripper: Option<Gripper>,
 }
 
+/// Where to connect to an arm, with the fake robot behind the address when the setup names one
+/// (it serves as long as this lives).
+#[derive(Debug)]
+pub struct Reached {
+    /// `host` or `host:port`.
+    pub address: String,
+    /// The fake robot started for the arm, if any.
+    pub fake: Option<sous_franka_fake::FakeRobot>,
+    /// The control box's FCI version.
+    pub fci: franka::FciVersion,
+    /// Real-time priority of the connection's control thread.
+    pub realtime: franka::RealtimeConfig,
+}
+
+impl ArmSetup {
+    /// The arm's address, starting its fake robot when the setup asks for one; `realtime` is the
+    /// setup's, which a fake on loopback does not need.
+    pub fn reach(&self, realtime: Realtime) -> Result<Reached, String> {
+        let fci = match self.fci {
+            Fci::V5 => franka::FciVersion::V5,
+            Fci::V10 => franka::FciVersion::V10,
+        };
+        Ok(match &self.address {
+            Address::Robot(host) => Reached {
+                address: host.clone(),
+                fake: None,
+                fci,
+                realtime: match realtime {
+                    Realtime::Enforce => franka::RealtimeConfig::Enforce,
+                    Realtime::Ignore => franka::RealtimeConfig::Ignore,
+                },
+            },
+            Address::Fake(config) => {
+                let fake = sous_franka_fake::FakeRobot::start((**config).clone())
+                    .map_err(|e| format!("arm `{}`: the fake robot: {e}", self.name))?;
+                Reached {
+                    address: fake.address(),
+                    fake: Some(fake),
+                    fci,
+                    realtime: franka::RealtimeConfig::Ignore,
+                }
+            }
+        })
+    }
+}
+
 /// One microphone channel of the audio interface.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, rename = "Mic")]
@@ -161,6 +207,24 @@ pub struct Microphones {
     pub rate: f64,
     /// The channels sous reads, in the order monitors see them.
     pub channels: Vec<MicSetup>,
+}
+
+impl Microphones {
+    /// The capture's configuration.
+    pub fn config(&self) -> sous_mics::MicConfig {
+        sous_mics::MicConfig {
+            device: self.device.clone(),
+            rate: self.rate,
+            channels: self
+                .channels
+                .iter()
+                .map(|c| sous_mics::MicChannel {
+                    name: c.name.clone(),
+                    channel: c.channel,
+                })
+                .collect(),
+        }
+    }
 }
 
 /// Whether the control threads must run in real time.
@@ -256,7 +320,7 @@ impl FrankaSetup {
                     .validate()
                     .map_err(|e| format!("{}: {e}", field("address")))?,
             }
-            pose(&field("base"), &a.base, MAX_POSITION)?;
+            a.base.check(&field("base"), MAX_POSITION)?;
             let t = &a.tool;
             range(
                 &field("tool.mass"),
@@ -277,11 +341,8 @@ impl FrankaSetup {
             for (k, c) in t.inertia.iter().enumerate() {
                 range(&field(&format!("tool.inertia[{k}]")), *c, 0.0, 1.0, "kg·m²")?;
             }
-            pose(
-                &field("tool.flange_to_tool"),
-                &t.flange_to_tool,
-                MAX_TOOL_OFFSET,
-            )?;
+            t.flange_to_tool
+                .check(&field("tool.flange_to_tool"), MAX_TOOL_OFFSET)?;
             let c = &a.collision;
             for (k, (lo, hi)) in c.lower_torque.iter().zip(&c.upper_torque).enumerate() {
                 range(
@@ -355,32 +416,15 @@ impl FrankaSetup {
         }
         if let Some(m) = &self.microphones {
             name("microphones.device", &m.device, MAX_NAME)?;
-            range("microphones.rate", m.rate, 8000.0, 192_000.0, "Hz")?;
-            if m.channels.is_empty() || m.channels.len() > 32 {
-                return Err("microphones.channels needs 1..=32 channels".into());
-            }
             for (i, c) in m.channels.iter().enumerate() {
                 name(
                     &format!("microphones.channels[{i}].name"),
                     &c.name,
                     MAX_NAME,
                 )?;
-                if c.channel >= 32 {
-                    return Err(format!(
-                        "microphones.channels[{i}] (`{}`).channel must be below 32, found {}",
-                        c.name, c.channel
-                    ));
-                }
-                if m.channels[..i]
-                    .iter()
-                    .any(|d| d.name == c.name || d.channel == c.channel)
-                {
-                    return Err(format!(
-                        "microphones.channels[{i}] (`{}`) repeats a name or a channel",
-                        c.name
-                    ));
-                }
             }
+            // The rate, the count and the channel map: the microphone crate's own check.
+            m.config().validate().map_err(|e| e.to_string())?;
         }
         self.safety.validate()
     }
@@ -435,16 +479,6 @@ impl FrankaSetup {
 fn name(field: &str, value: &str, max: usize) -> Result<(), String> {
     if value.is_empty() || value.len() > max || value.chars().any(char::is_control) {
         return Err(format!("`{field}` must be 1 to {max} printable characters"));
-    }
-    Ok(())
-}
-
-fn pose(field: &str, p: &Pose, max: f64) -> Result<(), String> {
-    for (k, v) in p.xyz.iter().enumerate() {
-        range(&format!("{field}.xyz[{k}]"), *v, -max, max, "m")?;
-    }
-    for (k, v) in p.rpy.iter().enumerate() {
-        range(&format!("{field}.rpy[{k}]"), *v, -7.0, 7.0, "rad")?;
     }
     Ok(())
 }

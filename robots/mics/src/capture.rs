@@ -109,7 +109,7 @@ impl Capture {
             BlockAssembler::new(&map, config.rate, &name, AssemblerOptions::default())?;
         let stream_config = cpal::StreamConfig {
             channels: u16::try_from(chosen.channels).unwrap_or(u16::MAX),
-            // A validated rate is a whole number of Hz up to 768 kHz.
+            // A validated rate is a whole number of Hz up to 192 kHz.
             sample_rate: config.rate as u32,
             buffer_size: cpal::BufferSize::Default,
         };

@@ -6,13 +6,13 @@ use crate::error::MicError;
 use sous_api::MicInfo;
 
 /// The most microphones one configuration reads.
-pub const MAX_MICS: usize = 64;
-/// The highest device channel index a configuration may name.
-pub const MAX_CHANNEL: usize = 255;
-/// The slowest rate (Hz) accepted.
-pub const MIN_RATE: f64 = 1_000.0;
-/// The fastest rate (Hz) accepted.
-pub const MAX_RATE: f64 = 768_000.0;
+pub const MAX_MICS: usize = 32;
+/// The highest device channel index a configuration may name (a 32-channel interface's last).
+pub const MAX_CHANNEL: usize = 31;
+/// The slowest rate (Hz) accepted: below it a contact's sound is lost.
+pub const MIN_RATE: f64 = 8_000.0;
+/// The fastest rate (Hz) accepted: the fastest audio interfaces sous expects.
+pub const MAX_RATE: f64 = 192_000.0;
 
 /// One microphone: its name in sous and the device channel it is wired to.
 #[derive(Debug, Clone, PartialEq, Eq)]

@@ -575,8 +575,8 @@ impl SimSetup {
             if self.arms[..i].iter().any(|b| b.name == a.name) {
                 return Err(format!("two arms are named `{}`", a.name));
             }
-            pose(&field("base"), &a.base, MAX_POSITION)?;
-            pose(&field("tool_frame"), &a.tool_frame, MAX_TOOL_OFFSET)?;
+            a.base.check(&field("base"), MAX_POSITION)?;
+            a.tool_frame.check(&field("tool_frame"), MAX_TOOL_OFFSET)?;
             for (j, q) in a.q0.iter().enumerate() {
                 range(
                     &field(&format!("q0[{j}]")),
@@ -1019,20 +1019,4 @@ fn position(field: &str, v: &[f64; 3]) -> Result<(), String> {
 
 fn position2(field: &str, v: &[f64; 2]) -> Result<(), String> {
     position(field, &[v[0], v[1], 0.0])
-}
-
-fn pose(field: &str, p: &Pose, max: f64) -> Result<(), String> {
-    for (i, x) in p.xyz.iter().enumerate() {
-        sous_api::input::check_range(&format!("{field}.xyz[{i}]"), *x, -max, max, "m")?;
-    }
-    for (i, a) in p.rpy.iter().enumerate() {
-        sous_api::input::check_range(
-            &format!("{field}.rpy[{i}]"),
-            *a,
-            -limits::MAX_ANGLE,
-            limits::MAX_ANGLE,
-            "rad",
-        )?;
-    }
-    Ok(())
 }
