@@ -265,7 +265,10 @@ fn check_at_most(
     if value > max {
         return Err(invalid(
             field,
-            format!("{what} = {value} is above {max} {unit}"),
+            format!(
+                "{what} = {} is above {max} {unit}",
+                sous_api::format_float(value)
+            ),
         ));
     }
     Ok(())
