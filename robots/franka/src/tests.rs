@@ -271,3 +271,51 @@ fn strokes_guided_by_hand_are_recorded_one_by_one() {
         assert!(s.t.windows(2).all(|w| w[1] - w[0] >= 0.0099), "{:?}", s.t);
     }
 }
+
+#[test]
+fn recovery_clears_a_reflex_on_the_robot_at_the_setups_address() {
+    use sous_api::BackendKind as _;
+    let _one = ONE_AT_A_TIME.lock();
+    // A robot already stopped by a reflex, at an address the setup names as a real one.
+    let robot = sous_franka_fake::FakeRobot::start(sous_franka_fake::FakeConfig::default())
+        .expect("a fake robot");
+    robot.inject(sous_franka_fake::Fault::Reflex {
+        reason: "cartesian_reflex".into(),
+    });
+    let deadline = std::time::Instant::now() + Duration::from_secs(2);
+    while robot.state().robot_mode != sous_franka_fake::FakeMode::Reflex
+        && std::time::Instant::now() < deadline
+    {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    assert_eq!(robot.state().robot_mode, sous_franka_fake::FakeMode::Reflex);
+    let text = setup_text("")
+        .replace(
+            "address: Fake(FakeRobot(surface: Some(Surface(z: 0.02, stiffness: 3.0e4, damping: 100.0)), faults: [])),",
+            &format!("address: Robot(\"{}\"),", robot.address()),
+        )
+        .replace(
+            "urdf: \"panda.urdf\"",
+            &format!(
+                "urdf: \"{}\"",
+                Path::new(env!("CARGO_MANIFEST_DIR"))
+                    .join("../panda.urdf")
+                    .display()
+            ),
+        );
+    assert!(
+        text.contains("address: Robot("),
+        "the knife's address was not replaced"
+    );
+    let path = std::env::temp_dir().join(format!("sous-recover-{}.ron", std::process::id()));
+    std::fs::write(&path, text).expect("a temporary setup file");
+    let lines = crate::package::FrankaKind.recover(&path, Some("knife"));
+    let _ = std::fs::remove_file(&path);
+    let lines = lines.expect("recovery");
+    assert_eq!(lines.len(), 1, "{lines:?}");
+    assert!(
+        lines[0].contains("Reflex") && lines[0].contains("Idle"),
+        "{lines:?}"
+    );
+    assert_eq!(robot.state().robot_mode, sous_franka_fake::FakeMode::Idle);
+}
