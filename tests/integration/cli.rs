@@ -231,6 +231,16 @@ fn run_writes_a_summary_and_a_recording_foxglove_can_read() {
     // The first cycle's observation comes before the simulator has produced any sound.
     assert_eq!(topics.get("/sous/audio"), Some(&50), "{topics:?}");
     assert_eq!(topics.get("/sous/blackboard"), Some(&1), "{topics:?}");
+    // The simulator's ground truth, every cycle: the knife touches nothing while the tree waits.
+    assert_eq!(topics.get("/sous/truth"), Some(&51), "{topics:?}");
+    let truth = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(|m| m.unwrap())
+        .find(|m| m.channel.topic == "/sous/truth")
+        .unwrap();
+    let truth: serde_json::Value = serde_json::from_slice(&truth.data).unwrap();
+    assert_eq!(truth["contact"], "in_air", "{truth}");
+    assert_eq!(truth["slices"], 0, "{truth}");
 }
 
 #[test]

@@ -265,6 +265,11 @@ impl<'o, B: Backend> Executor<'o, B> {
         if let Err(e) = recorder.add_streams(&streams) {
             self.report.recording_error = Some(e.to_string());
         }
+        if self.backend.info().capabilities.ground_truth
+            && let Err(e) = recorder.add_truth()
+        {
+            self.report.recording_error = Some(e.to_string());
+        }
         self.recorder = Some(recorder);
         self
     }
@@ -384,6 +389,12 @@ impl<'o, B: Backend> Executor<'o, B> {
                 &mut self.tree.blackboard,
                 &self.tree.engine,
             );
+            // The simulator's labels, beside the observations they label.
+            if self.backend.info().capabilities.ground_truth
+                && let Some(truth) = self.backend.ground_truth()
+            {
+                rec.truth(t, &truth);
+            }
         }
         let end = match status {
             Status::Running if self.backend.now() - self.t_start >= self.options.max_time => {

@@ -14,6 +14,10 @@
 //! | `/sous/events` | `json` | a monitor's event | when posted |
 //! | `/sous/safety` | `json` | why the run stopped | on a safety stop |
 //! | `/sous/stream/NAME` | `json` | the frames a sensor stream published this cycle | every cycle with frames |
+//! | `/sous/truth` | `json` | the backend's ground truth: the knife's true contact state (`in_air`, `hitting_board`, `hitting_object`, `scraping_object`, `slicing_object`, `scraping_board`), the food, slices cut so far, peak contact force | every cycle, on backends that know it (the simulator) |
+//!
+//! With `/sous/truth` any recorded simulator run is labelled training data: a window's label is the
+//! contact state of its cycles, beside the features the other topics give.
 //!
 //! An `/sous/audio` message is this ROS 2 message in little-endian CDR; Foxglove and the Python
 //! `mcap-ros2-support` decoder read it as such, and anyone else reads it by offset (the same text is
@@ -57,7 +61,9 @@ use crate::executor::EventRecord;
 use crate::safety::SafetyStop;
 use serde::Serialize;
 use serde_json::json;
-use sous_api::{ArmCommand, AudioBlock, Blackboard, KeyId, Observation, Status, StreamInfo};
+use sous_api::{
+    ArmCommand, AudioBlock, Blackboard, GroundTruth, KeyId, Observation, Status, StreamInfo,
+};
 use std::collections::BTreeMap;
 use std::ffi::OsString;
 use std::fs::File;
@@ -533,6 +539,8 @@ struct Channels {
     safety: usize,
     /// One channel per sensor stream of the tree, in stream order, with its channel names.
     streams: Vec<(usize, Vec<String>)>,
+    /// The ground-truth channel, on backends that have one.
+    truth: Option<usize>,
 }
 
 /// Writes a run to MCAP (see the module documentation).
@@ -604,6 +612,7 @@ impl Recorder {
                 events: 5,
                 safety: 6,
                 streams: Vec::new(),
+                truth: None,
             },
             sequence: 0,
             leaf_paths,
@@ -644,6 +653,46 @@ impl Recorder {
             return Ok(());
         };
         part.declare(&self.specs)
+    }
+
+    /// Adds the `/sous/truth` channel, for a backend that knows the ground truth.
+    pub fn add_truth(&mut self) -> Result<(), RecordError> {
+        if self.channels.truth.is_some() {
+            return Ok(());
+        }
+        let schema = json!({
+            "type": "object",
+            "description": "the backend's ground truth of the cycle",
+            "properties": {
+                "t": {"type": "number"},
+                "contact": {"type": "string", "enum": sous_api::ContactState::ALL.iter().map(|c| c.name()).collect::<Vec<_>>()},
+                "food": {"type": ["string", "null"]},
+                "slices": {"type": "integer"},
+                "peak_force": {"type": "number"},
+            },
+        })
+        .to_string();
+        self.channels.truth = Some(self.specs.len());
+        self.specs.push(ChannelSpec::json("/sous/truth", schema));
+        let Some(part) = &mut self.part else {
+            return Ok(());
+        };
+        part.declare(&self.specs)
+    }
+
+    /// Records the backend's ground truth of a cycle (on a channel [`Recorder::add_truth`] added).
+    pub fn truth(&mut self, t: f64, truth: &GroundTruth) {
+        let Some(channel) = self.channels.truth else {
+            return;
+        };
+        let msg = json!({
+            "t": truth.t,
+            "contact": truth.contact,
+            "food": truth.food,
+            "slices": truth.slices.len(),
+            "peak_force": truth.peak_force,
+        });
+        self.write_json(channel, t, &msg);
     }
 
     /// Stops the recording on its first error, which [`Recorder::finish`] reports.
