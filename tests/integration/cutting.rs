@@ -174,14 +174,18 @@ fn an_uncuttable_food_stops_with_a_clear_failure_below_the_safety_limit() {
 
 #[test]
 fn a_knife_that_comes_down_on_the_board_finds_the_food_again_and_retries() {
-    // With a 5 N contact threshold tofu (about 0.2 N/mm) is too soft to feel: the knife sinks through
-    // it onto the board. The tree takes its board-hit branch (relocate, retry) until it gives up with
-    // the reason.
+    // With a 5 N contact threshold and no soft-contact search tofu (about 0.2 N/mm) is too soft to
+    // feel: the knife sinks through it onto the board. The tree takes its board-hit branch
+    // (relocate, retry) until it gives up with the reason.
     let (report, _, started) = run_tree(
         "trees/cut.ron",
         "tofu",
         1,
-        &[("slices", "1"), ("contact_force", "5.0")],
+        &[
+            ("slices", "1"),
+            ("contact_force", "5.0"),
+            ("soft_rise", "0.0"),
+        ],
         |_, _, _| {},
     );
     let relocations = started
@@ -204,11 +208,27 @@ fn a_knife_that_comes_down_on_the_board_finds_the_food_again_and_retries() {
 }
 
 #[test]
+fn a_food_that_gives_way_under_the_contact_threshold_is_found_by_its_sustained_rise() {
+    // The same tofu and 5 N threshold, with the tree's soft-contact search: the rise of the knife's
+    // force on the way down says the edge entered the food, and the slice is cut.
+    let (report, sim, _) = run_tree(
+        "trees/cut.ron",
+        "tofu",
+        1,
+        &[("slices", "1"), ("contact_force", "5.0")],
+        |_, _, _| {},
+    );
+    assert_eq!(report.status, RunStatus::Success, "{:?}", report.errors);
+    let slices = sim.ground_truth().unwrap().slices;
+    assert_eq!(slices.len(), 1, "{slices:?}");
+    assert!((slices[0] - 0.01).abs() < 0.001, "{slices:?}");
+}
+
+#[test]
 fn a_stalled_knife_is_pressed_in_again_before_the_tree_gives_up() {
     // The stone of a peach stops the third cut: the DMP stalls, the tree re-embeds the knife with the
     // press, and the press's verdict ends the run, below the safety limit.
-    // Seed 2: in seed 1 the third stroke ends on a board event without the slice coming off, and the
-    // tree, which does not check that a slice came off, reports success with two slices.
+    // Seed 2: seed 1's stone is small enough for three 10 mm slices.
     let (report, sim, started) = run_tree("trees/cut.ron", "peach", 2, &[], |_, _, _| {});
     let first_press = started
         .iter()

@@ -50,6 +50,22 @@ fn a_race_won_by_its_condition_halts_the_running_skill_once_in_the_same_cycle() 
 }
 
 #[test]
+fn an_event_condition_with_within_counts_only_recent_events() {
+    // "go" is posted at 5 ms; the condition is first checked after 20 cycles (20 ms).
+    let tree = |within: f64| {
+        format!(
+            r#"Tree(
+                requires: ["test"],
+                monitors: [Monitor("post_at", (event: "go", at: 0.0045))],
+                root: Sequence([Skill("probe", (name: "a", ticks: 20)), Condition("event", (is: "go", within: {within}))]),
+            )"#
+        )
+    };
+    assert_eq!(step_tree(&tree(0.05), &[], 100).status, RunStatus::Success);
+    assert_eq!(step_tree(&tree(0.01), &[], 100).status, RunStatus::Failure);
+}
+
+#[test]
 fn a_parallel_race_halts_the_loser_in_the_winners_cycle() {
     let s = step_tree(
         &tree_with_root(

@@ -23,6 +23,16 @@
 //! as the tool comes within `floor_margin` of that height, a virtual wall in the manner of
 //! franka-interface's termination handlers. A descent onto the food that reaches the board instead
 //! fails there, and the tree takes its recovery branch.
+//!
+//! Some foods are too soft for any threshold above the estimate's noise: a knife's edge enters tofu
+//! at a few tenths of a newton and goes on cutting at that force. With `soft_rise` above 0, a move
+//! that reaches its floor (or its travel limit) looks back over its force trace: a level shift of
+//! the opposing force of at least `soft_rise` newtons, sustained from where it began to the end of
+//! the move and far outside the noise (its mean over many samples, against the few hundred
+//! millinewtons of a single sample's noise), says that the tool entered something on the way. The
+//! skill then succeeds with the shift's start as the onset instead of failing. The shift is measured
+//! against the force just before it, not the start of the move, so the slow pose-dependent drift of
+//! a long descent does not count.
 
 use crate::common::{
     DEFAULT_STIFFNESS, arm_state, check_stiffness, command, mm, positive, set_command, translated,
@@ -48,6 +58,16 @@ const REBASE_AFTER: f64 = 0.1;
 const BASELINE_TAU: f64 = 0.5;
 /// Smallest force change (N) that counts as the onset of a contact.
 const MIN_ONSET: f64 = 0.3;
+/// Force samples before a level shift that give the level it is measured from: 0.3 s at 100 Hz,
+/// long against the noise, short against the drift of a descent.
+const SHIFT_BEFORE: usize = 30;
+/// Fewest force samples after a level shift's start (0.2 s at 100 Hz).
+const SHIFT_AFTER: usize = 20;
+/// Samples at the end of the move over which a level shift must still hold.
+const SHIFT_TAIL: usize = 20;
+/// How many standard errors a level shift must lie above the level before it: far beyond what the
+/// few hundred comparisons of a trace find in noise alone.
+const SHIFT_Z: f64 = 8.0;
 
 /// The parameters of `motion.move_until_contact`.
 #[derive(Debug, Deserialize, NodeParams)]
@@ -92,6 +112,11 @@ pub struct Params {
     /// Translational impedance stiffness along world x, y, z (N/m).
     #[param(default = [DEFAULT_STIFFNESS; 3])]
     pub stiffness: (f64, f64, f64),
+    /// A sustained rise of the opposing force (N) that, found in the force trace when the move
+    /// reaches its floor or travel limit, counts as contact after all: the tool entered a food too
+    /// soft to reach the thresholds. 0 turns it off.
+    #[param(default = 0.0, min = 0.0, max = 10.0)]
+    pub soft_rise: f64,
 }
 
 /// The skill.
@@ -108,6 +133,7 @@ pub struct MoveUntilContact {
     store_onset: bool,
     floor: Option<(KeyId, f64)>,
     stiffness: [f64; 3],
+    soft_rise: f64,
     start: Isometry3<f64>,
     baseline: Vector3<f64>,
     rebased: bool,
@@ -205,6 +231,46 @@ impl ForceTrace {
         }
         best.map(|(_, s0)| s0)
     }
+
+    /// The largest sustained level shift in the trace: the travel where it starts and its size (N),
+    /// if one lies at least [`SHIFT_Z`] standard errors above the level of the [`SHIFT_BEFORE`]
+    /// samples before it and still holds, by at least `min`, over the last [`SHIFT_TAIL`] samples.
+    fn level_shift(&self, min: f64) -> Option<(f64, f64)> {
+        let n = self.len;
+        if n < SHIFT_BEFORE + SHIFT_AFTER {
+            return None;
+        }
+        // Prefix sums of the force and its square: every window's mean and variance in O(1).
+        let mut sum = vec![0.0; n + 1];
+        let mut sq = vec![0.0; n + 1];
+        for k in 0..n {
+            let (_, y) = self.at(k);
+            sum[k + 1] = sum[k] + y;
+            sq[k + 1] = sq[k] + y * y;
+        }
+        let stats = |a: usize, b: usize| {
+            let m = (b - a) as f64;
+            let mean = (sum[b] - sum[a]) / m;
+            let var = ((sq[b] - sq[a]) / m - mean * mean).max(0.0);
+            (mean, var, m)
+        };
+        let tail = stats(n - SHIFT_TAIL.min(n), n).0;
+        let mut best: Option<(f64, f64, f64)> = None;
+        for j in SHIFT_BEFORE..=n - SHIFT_AFTER {
+            let (before, var_b, nb) = stats(j - SHIFT_BEFORE, j);
+            let (after, var_a, na) = stats(j, n);
+            let shift = after - before;
+            // A floor on the spread: a noiseless trace (a scripted test, a quantised sensor) must
+            // not turn a rounding step into an infinitely certain one.
+            let se = (var_b / nb + var_a / na).sqrt().max(1e-3);
+            let z = shift / se;
+            if shift >= min && tail - before >= min && z >= SHIFT_Z && best.is_none_or(|b| z > b.2)
+            {
+                best = Some((self.at(j).0, shift, z));
+            }
+        }
+        best.map(|(s0, shift, _)| (s0, shift))
+    }
 }
 
 impl MoveUntilContact {
@@ -270,6 +336,33 @@ impl MoveUntilContact {
     }
 }
 
+impl MoveUntilContact {
+    /// At the end of the move without a contact: whether the trace shows that the tool entered
+    /// something soft (`soft_rise`); if so, stores the shift's start and holds the tool there.
+    fn entered_soft(
+        &self,
+        ctx: &mut TickContext<'_>,
+        measured: &Isometry3<f64>,
+    ) -> Result<bool, NodeError> {
+        if self.soft_rise <= 0.0 {
+            return Ok(false);
+        }
+        let Some((s0, _)) = self.trace.level_shift(self.soft_rise) else {
+            return Ok(false);
+        };
+        if let Some(key) = self.store {
+            let hit =
+                (measured.translation.vector - self.start.translation.vector).dot(&self.direction);
+            let onset = translated(measured, self.direction * (s0 - hit).min(0.0));
+            ctx.blackboard
+                .set(key, Value::Pose(onset))
+                .map_err(|e| NodeError::new(e.to_string()))?;
+        }
+        set_command(ctx, self.arms[0], command(*measured, self.stiffness))?;
+        Ok(true)
+    }
+}
+
 impl Skill for MoveUntilContact {
     fn start(&mut self, ctx: &mut TickContext<'_>) -> Result<(), NodeError> {
         let state = arm_state(ctx.obs, self.arms[0])?;
@@ -301,6 +394,9 @@ impl Skill for MoveUntilContact {
         if let Some(z) = self.floor_z
             && measured.translation.vector.z <= z
         {
+            if self.entered_soft(ctx, &measured)? {
+                return Ok(Status::Success);
+            }
             let key = self
                 .floor
                 .map(|(k, _)| ctx.blackboard.name(k).to_string())
@@ -335,6 +431,9 @@ impl Skill for MoveUntilContact {
             self.speed * (t - 0.5 * ramp)
         };
         if travel >= self.max_travel {
+            if self.entered_soft(ctx, &measured)? {
+                return Ok(Status::Success);
+            }
             return Err(NodeError::new(format!(
                 "the {} arm found no contact within {} of travel",
                 self.arm_name,
@@ -401,6 +500,7 @@ pub fn build(p: Params, ctx: &mut BuildContext<'_>) -> Result<MoveUntilContact, 
         store_onset: p.store_at != "contact",
         floor,
         stiffness: check_stiffness(p.stiffness)?,
+        soft_rise: p.soft_rise,
         start: Isometry3::identity(),
         baseline: Vector3::zeros(),
         rebased: false,

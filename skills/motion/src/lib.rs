@@ -20,6 +20,7 @@
 //! | `motion.tong_hold` | tongs onto the food, close, press | never (runs until halted) |
 //! | `motion.progress` | watches an arm another skill moves; commands nothing | stall or overload (failure), never otherwise |
 //! | `motion.below` (condition) | is the tool at or below a stored height? | — |
+//! | `motion.clear_of` (condition) | is a stored pose plus an offset clear of another arm's tool? | — |
 //!
 //! Failures are [`sous_api::NodeError`]s with a message for people ("the knife arm found no contact
 //! within 100.0 mm of travel"); after one, and after a halt, the executor holds the arm still where it
@@ -59,6 +60,11 @@ impl Package for MotionPackage {
         r.skill(press::NAME, press::SUMMARY, press::build)?;
         r.skill(tong::NAME, tong::SUMMARY, tong::build)?;
         r.condition(reached::NAME, reached::SUMMARY, reached::build)?;
+        r.condition(
+            reached::CLEAR_OF,
+            reached::CLEAR_OF_SUMMARY,
+            reached::build_clear_of,
+        )?;
         r.skill(progress::NAME, progress::SUMMARY, progress::build)?;
         r.skill(
             moves::MOVE_RELATIVE,

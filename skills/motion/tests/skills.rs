@@ -24,6 +24,19 @@ struct Rig {
     info: BackendInfo,
     /// Amplitude (N) of white noise on the knife's x force, as on a wrench estimate.
     noise: f64,
+    /// A block too soft to push back more than a constant force: below `top` (m) the knife's z
+    /// force rises by `force` (N), as a knife's edge cutting into tofu feels it.
+    soft: Option<SoftBlock>,
+    /// White noise (N) on the knife's z force, and a drift (N per metre of descent from z = 0.3 m)
+    /// as the pose-dependent bias of a wrench estimate gives a long move.
+    noise_z: f64,
+    drift_z: f64,
+}
+
+#[derive(Clone, Copy)]
+struct SoftBlock {
+    top: f64,
+    force: f64,
 }
 
 impl Rig {
@@ -35,6 +48,9 @@ impl Rig {
             inner,
             info,
             noise: 0.0,
+            soft: None,
+            noise_z: 0.0,
+            drift_z: 0.0,
         }
     }
 }
@@ -52,6 +68,16 @@ impl Backend for Rig {
         let knife = &mut out.arms[0];
         let u = ((knife.wrench_t * 1e3).sin() * 43758.5453).fract().abs();
         knife.wrench.force.x += self.noise * (2.0 * u - 1.0);
+        let v = ((knife.wrench_t * 1e3 + 0.5).sin() * 24634.6345)
+            .fract()
+            .abs();
+        let z = knife.pose.translation.vector.z;
+        knife.wrench.force.z += self.noise_z * (2.0 * v - 1.0) + self.drift_z * (0.3 - z);
+        if let Some(b) = self.soft
+            && z < b.top
+        {
+            knife.wrench.force.z += b.force;
+        }
         Ok(())
     }
     fn step(&mut self, commands: &[ArmCommand]) -> Result<(), BackendError> {
@@ -81,6 +107,13 @@ fn run(root: &str, walls: &[Wall], flags: bool, max_time: f64) -> Run {
 }
 
 fn run_noisy(root: &str, walls: &[Wall], flags: bool, max_time: f64, noise: f64) -> Run {
+    let mut rig = Rig::new(flags);
+    rig.noise = noise;
+    rig.inner.walls.extend_from_slice(walls);
+    run_rig(root, rig, max_time)
+}
+
+fn run_rig(root: &str, rig: Rig, max_time: f64) -> Run {
     let mut registry = Registry::with_core();
     registry
         .add_package(
@@ -102,9 +135,6 @@ fn run_noisy(root: &str, walls: &[Wall], flags: bool, max_time: f64, noise: f64)
         format!("Tree(requires: [\"sous.motion\"], root: {root})"),
     )
     .unwrap();
-    let mut rig = Rig::new(flags);
-    rig.noise = noise;
-    rig.inner.walls.extend_from_slice(walls);
     let info = rig.info().clone();
     let tree = load_tree(
         &path,
@@ -289,6 +319,39 @@ fn the_onset_of_a_soft_contact_is_its_surface_through_a_noisy_force() {
             "{stiffness} N/m, ±{noise} N: onset at x {}",
             cut.x
         );
+    }
+}
+
+#[test]
+fn a_food_too_soft_for_the_threshold_is_found_by_the_sustained_rise_of_its_force() {
+    // A knife coming down at 20 mm/s into a block that resists with 0.5 N, half the 1 N threshold,
+    // through ±0.25 N of noise and a drift of 2 N per metre of descent.
+    let tree = |soft_rise: f64| {
+        format!(
+            r#"Skill("move_until_contact", (direction: (0.0, 0.0, -1.0), speed: 0.02, thresholds: (0.0, 0.0, 1.0), max_travel: 0.08, store: "cut", soft_rise: {soft_rise}))"#
+        )
+    };
+    let rig = |force: f64, drift: f64| {
+        let mut rig = Rig::new(false);
+        rig.noise_z = 0.25;
+        rig.drift_z = drift;
+        rig.soft = Some(SoftBlock { top: 0.26, force });
+        rig
+    };
+    let found = run_rig(&tree(0.3), rig(0.5, 2.0), 10.0);
+    assert_eq!(found.status, RunStatus::Success, "{}", last_error(&found));
+    let cut = found.cut.expect("the onset is stored");
+    assert!((cut.z - 0.26).abs() < 0.0015, "onset at z {}", cut.z);
+    let end = found.cycles.last().unwrap();
+    assert_eq!(end.knife.target.translation.vector, end.knife_at, "held");
+    // Off by default: the same block is no contact, and the move fails at its travel limit.
+    let off = run_rig(&tree(0.0), rig(0.5, 2.0), 10.0);
+    assert_eq!(off.status, RunStatus::Failure);
+    assert!(last_error(&off).contains("no contact within 80.0 mm"));
+    // Noise and drift alone, or a rise smaller than asked for, are no contact.
+    for (force, drift) in [(0.0, 2.0), (0.0, 6.0), (0.2, 2.0)] {
+        let r = run_rig(&tree(0.3), rig(force, drift), 10.0);
+        assert_eq!(r.status, RunStatus::Failure, "{force} N, drift {drift} N/m");
     }
 }
 
@@ -549,6 +612,30 @@ fn below_is_true_once_the_tool_is_down_at_the_stored_height() {
         10.0,
     );
     assert_eq!(r.status, RunStatus::Success, "{:?}", r.report.errors);
+}
+
+#[test]
+fn clear_of_measures_a_stored_point_against_the_other_tool_across_the_board() {
+    // The knife stores its contact at (0.5, 0, 0.25); the tong's tool is at (0.5, 0.3, 0.3).
+    let check = |dx: f64, dy: f64| {
+        run(
+            &format!(
+                r#"Sequence([
+                    Skill("move_until_contact", (direction: (0.0, 0.0, -1.0), speed: 0.05, thresholds: (0.0, 0.0, 3.0), store: "cut", store_at: "contact")),
+                    Condition("clear_of", (from_key: "cut", dx: {dx}, dy: {dy}, other: "tong", margin: 0.012)),
+                ])"#
+            ),
+            &[floor(0.25)],
+            false,
+            10.0,
+        )
+        .status
+    };
+    assert_eq!(check(0.0, 0.28), RunStatus::Success, "20 mm away");
+    assert_eq!(check(0.0, 0.29), RunStatus::Failure, "10 mm away");
+    // Across the board only: the 50 mm of height between them do not count.
+    assert_eq!(check(0.011, 0.3), RunStatus::Failure, "11 mm away");
+    assert_eq!(check(-0.013, 0.3), RunStatus::Success, "13 mm away");
 }
 
 #[test]

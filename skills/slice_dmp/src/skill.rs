@@ -15,6 +15,13 @@
 //! it is within `landing` of that height. A deep stroke that breaks through a food's round bottom
 //! then carries the knife onto the board at that speed, not at the stroke's; above the zone the
 //! stroke is left as it is.
+//!
+//! With `plane_gain` above 0 the skill holds the plane of the cut: the knife's position across its
+//! blade (the DMP frame's y axis, which the strokes never move) is kept where the slicing started by
+//! an integral correction of the target, up to `plane_limit`. A Cartesian impedance gives way to a
+//! steady sideways force by force/stiffness: on the sloped top of a round food's end the skin pushes
+//! the edge towards the end with up to ten newtons before it opens, 3 mm at the Panda's 3000 N/m,
+//! and the crack, and so the slice, would open that much nearer the end than asked.
 
 use nalgebra::{Isometry3, Vector3};
 use serde::Deserialize;
@@ -81,6 +88,13 @@ pub struct Params {
     /// Largest descent speed (m/s) of the target in the landing zone.
     #[param(default = 0.02, min = 0.001, max = 0.25)]
     pub landing_speed: f64,
+    /// Gain (1/s) of the integral correction that holds the knife in the plane where the slicing
+    /// started, against a steady sideways push; 0 leaves the impedance alone.
+    #[param(default = 0.0, min = 0.0, max = 50.0)]
+    pub plane_gain: f64,
+    /// Largest correction (m) of the plane hold.
+    #[param(default = 0.004, min = 0.0, max = 0.02)]
+    pub plane_limit: f64,
 }
 
 /// The φ of a food file (`foods/*.ron`, read with `sous-food`): its `dmp.phi_x` and `dmp.phi_z`.
@@ -108,6 +122,18 @@ pub struct SliceDmpSkill {
     start_pose: Isometry3<f64>,
     last_board_phi: Option<[f64; 2]>,
     landing: Option<Landing>,
+    plane: Option<PlaneHold>,
+}
+
+/// The integral hold of the cut's plane.
+#[derive(Debug, Clone, Copy)]
+struct PlaneHold {
+    gain: f64,
+    limit: f64,
+    /// The plane's normal (world), the DMP frame's y axis, found at start.
+    normal: Vector3<f64>,
+    /// The correction added to the target along the normal (m).
+    correction: f64,
 }
 
 /// The slow descent of the target over a stored floor.
@@ -143,6 +169,7 @@ impl SliceDmpSkill {
             start_pose: Isometry3::identity(),
             last_board_phi: None,
             landing: None,
+            plane: None,
         })
     }
 
@@ -155,6 +182,18 @@ impl SliceDmpSkill {
             speed,
             top: f64::NEG_INFINITY,
             last_z: 0.0,
+        });
+        self
+    }
+
+    /// Holds the knife in the plane where the slicing started: an integral correction of gain
+    /// `gain` (1/s) on the measured offset across the blade, at most `limit` (m).
+    pub fn with_plane_hold(mut self, gain: f64, limit: f64) -> Self {
+        self.plane = (gain > 0.0 && limit > 0.0).then_some(PlaneHold {
+            gain,
+            limit,
+            normal: Vector3::y(),
+            correction: 0.0,
         });
         self
     }
@@ -229,6 +268,14 @@ impl Skill for SliceDmpSkill {
             self.chain = make_chain(dmp, self.configured_phi, ctx.dt, self.strokes)
                 .map_err(|e| NodeError::new(e.to_string()))?;
         }
+        if let Some(hold) = self.plane.as_mut() {
+            hold.normal = if self.tool_frame {
+                self.start_pose.rotation * Vector3::y()
+            } else {
+                Vector3::y()
+            };
+            hold.correction = 0.0;
+        }
         self.chain.reset();
         self.last_board_phi = None;
         let phi = self.board_phi(ctx)?.unwrap_or(self.configured_phi);
@@ -259,6 +306,17 @@ impl Skill for SliceDmpSkill {
                 *z = z.max((l.last_z - l.speed * ctx.dt).min(l.top.max(*z)));
             }
             l.last_z = *z;
+        }
+        if let Some(hold) = self.plane.as_mut()
+            && let Some(state) = ctx.obs.arms.get(arm)
+        {
+            // The strokes never move the target along the normal: its offset there is the plane's.
+            let off = hold
+                .normal
+                .dot(&(target.translation.vector - state.pose.translation.vector));
+            hold.correction =
+                (hold.correction + hold.gain * off * ctx.dt).clamp(-hold.limit, hold.limit);
+            target.translation.vector += hold.normal * hold.correction;
         }
         ctx.commands.set(arm, base.with_target(target))?;
         Ok(if sample.finished {
@@ -323,6 +381,7 @@ pub fn build(p: Params, ctx: &mut BuildContext<'_>) -> Result<SliceDmpSkill, Bui
     let dt = ctx.backend().control_period;
     let skill = SliceDmpSkill::new(dmp, arm, phi, dt, key, p.strokes, frame_tool)
         .map_err(|e| BuildError::new(e.to_string()))?;
+    let skill = skill.with_plane_hold(p.plane_gain, p.plane_limit);
     Ok(match floor {
         Some(key) => skill.with_landing(key, p.landing, p.landing_speed),
         None => skill,

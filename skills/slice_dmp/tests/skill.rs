@@ -40,6 +40,8 @@ fn params(extra: &str) -> String {
         ("frame", "\"world\"".to_string()),
         ("landing", "0.02".to_string()),
         ("landing_speed", "0.02".to_string()),
+        ("plane_gain", "0.0".to_string()),
+        ("plane_limit", "0.004".to_string()),
     ];
     for kv in extra.split(';').filter(|s| !s.is_empty()) {
         let (k, v) = kv.split_once('=').expect("k=v");
@@ -170,6 +172,46 @@ fn the_skill_slices_down_in_world_x_and_z_and_holds_y_and_orientation() {
     }
     // The other arm's command is untouched.
     assert_eq!(r.commands.as_slice()[0].target, Isometry3::identity());
+}
+
+#[test]
+fn the_plane_hold_pushes_back_against_a_steady_sideways_offset_up_to_its_limit() {
+    let p0 = start_pose();
+    // The arm is held 2 mm off the plane along world y (pushed there by a food's sloped top).
+    let offset = |r: &mut Rig| {
+        r.obs.arms[1].pose.translation.y = p0.translation.y + 0.002;
+    };
+    let mut free = rig("phi_x=3.0;phi_z=1.5").expect("builds");
+    let mut held = rig("phi_x=3.0;phi_z=1.5;plane_gain=10.0;plane_limit=0.004").expect("builds");
+    free.run(1, true);
+    held.run(1, true);
+    offset(&mut free);
+    offset(&mut held);
+    let free_out = free.run(1000, false);
+    let held_out = held.run(1000, false);
+    // After 50 ms the correction is about gain × offset × time = 1 mm; after a second it is held
+    // at its limit; the strokes along x and z are the same as without it.
+    let dy = |out: &[(Isometry3<f64>, Status)], k: usize| out[k].0.translation.y - p0.translation.y;
+    assert!(
+        (dy(&held_out, 49) + 0.001).abs() < 1e-4,
+        "{}",
+        dy(&held_out, 49)
+    );
+    assert!(
+        (dy(&held_out, 999) + 0.004).abs() < 1e-12,
+        "{}",
+        dy(&held_out, 999)
+    );
+    for ((a, _), (b, _)) in free_out.iter().zip(&held_out) {
+        assert_eq!(
+            a.translation.y, p0.translation.y,
+            "off: the target keeps the plane"
+        );
+        assert_eq!(
+            (a.translation.x, a.translation.z),
+            (b.translation.x, b.translation.z)
+        );
+    }
 }
 
 #[test]
