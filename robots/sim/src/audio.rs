@@ -527,10 +527,15 @@ pub struct AcousticInput {
     pub knife_arm_speed: f64,
     /// Summed joint speed of the tong arm (rad/s).
     pub tong_arm_speed: f64,
-    /// Food effective modulus (Pa), 0 without food.
+    /// Effective modulus (Pa) of the food's surface, skin or rind, which an impact meets; 0
+    /// without food.
     pub food_e_star: f64,
-    /// Food toughness (J/m²).
-    pub food_toughness: f64,
+    /// Effective modulus (Pa) of the flesh the open crack runs through (the cutting model's, once
+    /// the skin has opened), for the crackle.
+    pub crack_e_star: f64,
+    /// Toughness (J/m²) of what the crack runs through: the rind while it is shallower than the
+    /// skin, the flesh below.
+    pub crack_toughness: f64,
     /// Food crispness.
     pub food_crispness: f64,
     /// Food loss factor.
@@ -1104,9 +1109,11 @@ impl AudioEngine {
         let a_cell = 4e-8;
         self.exc.crackle.rate = input.food_crispness * 0.03 * k.crack_rate / a_cell;
         self.exc.crackle.step = self.exc.crackle.rate / fs;
-        self.exc.crackle.amp =
-            CRACKLE_SCALE * (input.food_toughness * a_cell).sqrt() * input.food_e_star.sqrt() * 1e3
-                / fs;
+        self.exc.crackle.amp = CRACKLE_SCALE
+            * (input.crack_toughness * a_cell).sqrt()
+            * input.crack_e_star.sqrt()
+            * 1e3
+            / fs;
         if eta != self.food_lp_eta {
             self.food_lp_eta = eta;
             let fc = 8000.0 * (0.1 / eta.max(0.02)).min(1.0);

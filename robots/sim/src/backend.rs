@@ -443,7 +443,13 @@ impl Backend for SimBackend {
                 knife_arm_speed: self.arms[self.knife].joint_speed(),
                 tong_arm_speed: self.tong.map_or(0.0, |t| self.arms[t].joint_speed()),
                 food_e_star: food.map_or(0.0, |f| f.e_star_skin),
-                food_toughness: food.map_or(0.0, |f| f.toughness),
+                // The crack's material, as the cutting model has it: the flesh's modulus once the
+                // skin is open, the rind's toughness within the skin's thickness.
+                crack_e_star: food.map_or(0.0, |f| f.e_star),
+                crack_toughness: food.map_or(0.0, |f| match self.scene.crack {
+                    Some(c) if c.depth < f.skin_thickness => f.rind_toughness,
+                    _ => f.toughness,
+                }),
                 food_crispness: food.map_or(0.0, |f| f.crispness),
                 food_loss: food.map_or(0.2, |f| f.loss_factor),
                 food_roughness: food.map_or(0.0, |f| f.skin_roughness),

@@ -441,3 +441,71 @@ fn event_classes_sound_as_the_reference_says() {
         );
     }
 }
+
+/// RMS of the knife-handle microphone over half a second of a crack that grows steadily through a
+/// crisp food, everything else quiet.
+fn crackle_rms(skin_e_star: f64, crack_e_star: f64, crack_toughness: f64, crack_rate: f64) -> f64 {
+    use sous_sim::audio::{AcousticInput, AudioEngine};
+    use sous_sim::cutting::KnifeReport;
+    let setup = sous_sim::SimSetup::from_file(&common::setup_path()).expect("setup");
+    let gains = vec![0.0; setup.mics.len()];
+    let mut seed_rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(7);
+    let noise = sous_sim::rng::Noise::from_rng(&mut seed_rng);
+    let mut engine = AudioEngine::new(&setup, &gains, [1.0, 1.0], noise);
+    let input = AcousticInput {
+        knife: KnifeReport {
+            embedded: true,
+            crack_rate,
+            ..Default::default()
+        },
+        food_e_star: skin_e_star,
+        crack_e_star,
+        crack_toughness,
+        food_crispness: 1.0,
+        food_loss: 0.2,
+        food_width: 0.05,
+        ..Default::default()
+    };
+    let ch = setup
+        .mics
+        .iter()
+        .position(|m| m.name == "knife_handle")
+        .expect("knife mic");
+    let n = setup.mics.len();
+    let mut out = Vec::new();
+    let mut sum = 0.0;
+    let mut count = 0usize;
+    for _ in 0..500 {
+        out.clear();
+        engine.render(&input, 0.001, &mut out);
+        for frame in out.chunks(n) {
+            sum += f64::from(frame[ch]).powi(2);
+            count += 1;
+        }
+    }
+    (sum / count.max(1) as f64).sqrt()
+}
+
+#[test]
+fn the_crackle_of_a_crack_is_the_flesh_it_runs_through_not_the_skin() {
+    // The crackle's own level: what a growing crack adds, in power, over the same input without one
+    // (the microphones' noise floor).
+    let crackle = |skin: f64, flesh: f64| {
+        let with = crackle_rms(skin, flesh, 30.0, 2e-3);
+        let without = crackle_rms(skin, flesh, 30.0, 0.0);
+        (with * with - without * without).max(0.0).sqrt()
+    };
+    // A watermelon: its rind about 10 MPa, its flesh about 0.25 MPa.
+    let flesh = crackle(10e6, 0.25e6);
+    assert!(flesh > 0.0, "a growing crack crackles");
+    // The skin's modulus does not change the crackle of a crack in the flesh…
+    let other_skin = crackle(1e6, 0.25e6);
+    assert!(
+        (20.0 * (flesh / other_skin).log10()).abs() < 0.5,
+        "{flesh} vs {other_skin}"
+    );
+    // …while the flesh's does, as √E: a crack through 10 MPa is 16 dB (10·log10(40)) louder.
+    let stiff = crackle(10e6, 10e6);
+    let db = 20.0 * (stiff / flesh).log10();
+    assert!((db - 16.0).abs() < 1.5, "{db:.1} dB");
+}
