@@ -42,6 +42,8 @@ enum Command {
     Robot(cmd::robot::Args),
     /// Record demonstrations by guiding a real arm by hand.
     Demo(cmd::demo::Args),
+    /// Inspect and run ONNX models as the learned monitors load them.
+    Model(cmd::model::Args),
 }
 
 fn main() -> ExitCode {
@@ -77,6 +79,7 @@ fn main() -> ExitCode {
         Command::Tune(args) => cmd::tune::run(args),
         Command::Robot(args) => cmd::robot::run(args),
         Command::Demo(args) => cmd::demo::run(args),
+        Command::Model(args) => cmd::model::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -15,6 +15,7 @@ mod every_node;
 mod fuzz;
 mod hostile;
 mod malformed;
+mod model;
 mod plugins;
 mod support;
 mod tune;

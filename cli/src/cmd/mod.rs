@@ -8,6 +8,7 @@ pub mod demo;
 pub mod dmp;
 pub mod features;
 pub mod fk;
+pub mod model;
 pub mod nodes;
 pub mod robot;
 pub mod run;
