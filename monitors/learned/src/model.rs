@@ -298,8 +298,8 @@ pub struct Model {
     metadata: BTreeMap<String, String>,
     plan: Arc<TypedRunnableModel>,
     /// The same graph compiled for batches of one row, when the batch dimension is symbolic: the
-    /// monitors run one window at a time, and a plan with every shape known skips resolving the
-    /// symbol on each run.
+    /// monitors run one window at a time, and a plan with every shape known runs it about 15 %
+    /// faster (14 against 16.5 µs for the paper's 832-100-100-100-6 network).
     plan_one: Option<Arc<TypedRunnableModel>>,
     /// A run's state kept for the next run of each plan: spawning one costs about as much as a
     /// fifth of a batch-1 run. A second thread that finds it busy spawns its own.

@@ -604,7 +604,8 @@ pub fn train(
         if let (Some(es), Some(loss)) = (config.early_stopping, val_loss) {
             // Keras: the first epoch always improves on +∞; later ones must beat the best by
             // min_delta. A NaN validation loss never improves.
-            let improved = best.as_ref().is_none_or(|(b, _)| loss < b - es.min_delta);
+            let improved =
+                !loss.is_nan() && best.as_ref().is_none_or(|(b, _)| loss < b - es.min_delta);
             if improved {
                 best = Some((loss, trainer.mlp.layers().to_vec()));
                 history.best_epoch = Some(epoch);
@@ -665,7 +666,7 @@ fn evaluate(mlp: &Mlp, x: &Matrix, y: &Targets) -> (f32, f32) {
     )
 }
 
-/// The buffers of one batch: activations, dropout mask, deltas and gradients.
+/// The buffers of one batch: inputs, activations, dropout mask, targets and deltas.
 #[derive(Debug)]
 struct Workspace {
     rows: usize,

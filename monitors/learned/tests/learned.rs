@@ -542,6 +542,12 @@ fn bad_models_and_batches_are_refused_with_their_reason() {
         "{}",
         e(&mismatched.encode_to_vec())
     );
+    // An initializer that claims 10¹⁰ values and holds one: refused, not allocated.
+    let mut claims = mismatched.clone();
+    let w = &mut claims.graph.as_mut().unwrap().initializer[0];
+    w.dims = vec![100_000, 100_000];
+    w.float_data = vec![0.5];
+    assert!(matches!(e(&claims.encode_to_vec()), ModelError::Build(_)));
     // External data is refused before tract would look for the file.
     let mut external = mismatched.clone();
     let w = &mut external.graph.as_mut().unwrap().initializer[0];
