@@ -664,20 +664,13 @@ fn markdown(table: &Table) -> String {
     out
 }
 
-/// The text of the chart: DejaVu Sans cut down to ASCII and a few symbols (`assets/`), so that a PNG
-/// has labels without a font search of the system.
-const FONT: &[u8] = include_bytes!("../../assets/DejaVuSans-subset.ttf");
-const FONT_NAME: &str = "sous-sans";
-
 /// The table as a PNG bar chart: per food, the paper's two figures and each column's time.
 fn chart(table: &Table) -> Result<Vec<u8>, String> {
     use plotters::prelude::*;
-    use plotters::style::FontStyle;
     const W: u32 = 1400;
     const H: u32 = 700;
-    plotters::style::register_font(FONT_NAME, FontStyle::Normal, FONT)
-        .map_err(|_| "the bundled font does not load".to_string())?;
-    let font = |size: f64| (FONT_NAME, size).into_font();
+    let family = sous_chart::font_family()?;
+    let font = |size: f64| (family, size).into_font();
     let paper = |name: &str, color, value: fn(&Paper) -> f64| {
         let values = table.rows.iter().map(|r| r.paper.as_ref().map(value));
         (name.to_string(), color, values.collect())
@@ -782,17 +775,5 @@ fn chart(table: &Table) -> Result<Vec<u8>, String> {
         }
         root.present().map_err(e)?;
     }
-    encode_png(&buf, W, H)
-}
-
-/// Encodes an RGB buffer as PNG.
-fn encode_png(rgb: &[u8], w: u32, h: u32) -> Result<Vec<u8>, String> {
-    let mut out = Vec::new();
-    let mut encoder = png::Encoder::new(&mut out, w, h);
-    encoder.set_color(png::ColorType::Rgb);
-    encoder.set_depth(png::BitDepth::Eight);
-    let mut writer = encoder.write_header().map_err(|e| e.to_string())?;
-    writer.write_image_data(rgb).map_err(|e| e.to_string())?;
-    writer.finish().map_err(|e| e.to_string())?;
-    Ok(out)
+    sous_chart::encode_png(&buf, W, H)
 }

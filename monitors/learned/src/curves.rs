@@ -5,10 +5,6 @@ use thiserror::Error;
 
 use crate::train::History;
 
-/// DejaVu Sans cut down to ASCII and a few symbols (the same subset as the CLI's charts), so the
-/// PNG has labels without a font search of the system.
-const FONT: &[u8] = include_bytes!("../assets/DejaVuSans-subset.ttf");
-const FONT_NAME: &str = "sous-learned-sans";
 const WIDTH: u32 = 1200;
 const HEIGHT: u32 = 500;
 
@@ -31,17 +27,15 @@ pub fn training_curves_png(history: &History, title: &str) -> Result<Vec<u8>, Pl
     }
     let mut rgb = vec![255u8; (WIDTH * HEIGHT * 3) as usize];
     draw(history, title, &mut rgb).map_err(PlotError::Draw)?;
-    encode_png(&rgb, WIDTH, HEIGHT).map_err(PlotError::Draw)
+    sous_chart::encode_png(&rgb, WIDTH, HEIGHT).map_err(PlotError::Draw)
 }
 
 type Series = Vec<(f64, f64)>;
 
 fn draw(history: &History, title: &str, rgb: &mut [u8]) -> Result<(), String> {
     use plotters::prelude::*;
-    use plotters::style::FontStyle;
-    plotters::style::register_font(FONT_NAME, FontStyle::Normal, FONT)
-        .map_err(|_| "the bundled font does not load".to_string())?;
-    let font = |size: f64| (FONT_NAME, size).into_font();
+    let family = sous_chart::font_family()?;
+    let font = |size: f64| (family, size).into_font();
     let e = |e: DrawingAreaErrorKind<_>| e.to_string();
     let epochs = history.epochs.len() as f64;
     let series = |f: fn(&crate::train::EpochStats) -> Option<f32>| -> Series {
@@ -141,15 +135,4 @@ fn draw(history: &History, title: &str, rgb: &mut [u8]) -> Result<(), String> {
     }
     root.present().map_err(e)?;
     Ok(())
-}
-
-fn encode_png(rgb: &[u8], w: u32, h: u32) -> Result<Vec<u8>, String> {
-    let mut out = Vec::new();
-    let mut encoder = png::Encoder::new(&mut out, w, h);
-    encoder.set_color(png::ColorType::Rgb);
-    encoder.set_depth(png::BitDepth::Eight);
-    let mut writer = encoder.write_header().map_err(|e| e.to_string())?;
-    writer.write_image_data(rgb).map_err(|e| e.to_string())?;
-    writer.finish().map_err(|e| e.to_string())?;
-    Ok(out)
 }
