@@ -326,11 +326,9 @@ impl MoveUntilContact {
     /// Where the contact began: the knee of the force trace, which lies between the start and the
     /// contact pose; the last pose inside the noise band when there is no usable fit.
     fn onset_pose(&self, contact: &Isometry3<f64>) -> Isometry3<f64> {
-        let hit = (contact.translation.vector - self.start.translation.vector).dot(&self.direction);
+        let hit = self.travel_of(contact);
         match self.trace.onset() {
-            Some(s0) if s0 >= 0.0 && s0 <= hit + 1e-9 => {
-                translated(contact, self.direction * (s0 - hit))
-            }
+            Some(s0) if s0 >= 0.0 && s0 <= hit + 1e-9 => self.at_travel(contact, s0),
             _ => self.onset,
         }
     }
@@ -350,16 +348,35 @@ impl MoveUntilContact {
         let Some((s0, _)) = self.trace.level_shift(self.soft_rise) else {
             return Ok(false);
         };
+        let onset = self.at_travel(measured, s0.min(self.travel_of(measured)));
+        self.end_in_contact(ctx, onset, measured)?;
+        Ok(true)
+    }
+
+    /// How far along its direction the tool at `pose` is from where the move started.
+    fn travel_of(&self, pose: &Isometry3<f64>) -> f64 {
+        (pose.translation.vector - self.start.translation.vector).dot(&self.direction)
+    }
+
+    /// The pose at travel `s` on the line through `pose` (`pose` moved back or on along the
+    /// direction).
+    fn at_travel(&self, pose: &Isometry3<f64>, s: f64) -> Isometry3<f64> {
+        translated(pose, self.direction * (s - self.travel_of(pose)))
+    }
+
+    /// Ends the move in contact: `stored` goes to `store`, and the tool holds where it is measured.
+    fn end_in_contact(
+        &self,
+        ctx: &mut TickContext<'_>,
+        stored: Isometry3<f64>,
+        measured: &Isometry3<f64>,
+    ) -> Result<(), NodeError> {
         if let Some(key) = self.store {
-            let hit =
-                (measured.translation.vector - self.start.translation.vector).dot(&self.direction);
-            let onset = translated(measured, self.direction * (s0 - hit).min(0.0));
             ctx.blackboard
-                .set(key, Value::Pose(onset))
+                .set(key, Value::Pose(stored))
                 .map_err(|e| NodeError::new(e.to_string()))?;
         }
-        set_command(ctx, self.arms[0], command(*measured, self.stiffness))?;
-        Ok(true)
+        set_command(ctx, self.arms[0], command(*measured, self.stiffness))
     }
 }
 
@@ -407,19 +424,12 @@ impl Skill for MoveUntilContact {
             )));
         }
         if self.contact(ctx)?.is_some() {
-            if let Some(key) = self.store {
-                ctx.blackboard
-                    .set(
-                        key,
-                        Value::Pose(if self.store_onset {
-                            self.onset_pose(&measured)
-                        } else {
-                            measured
-                        }),
-                    )
-                    .map_err(|e| NodeError::new(e.to_string()))?;
-            }
-            set_command(ctx, arm, command(measured, self.stiffness))?;
+            let stored = if self.store_onset {
+                self.onset_pose(&measured)
+            } else {
+                measured
+            };
+            self.end_in_contact(ctx, stored, &measured)?;
             return Ok(Status::Success);
         }
         // Travel of a target that speeds up at RAMP_ACCEL and then moves at constant speed.
