@@ -13,6 +13,8 @@ use crate::common::{
     min_jerk_duration, mm, positive, set_command, translated,
 };
 use nalgebra::{Isometry3, Vector3};
+use rand::{Rng, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
 use serde::Deserialize;
 use sous_api::{
     BuildContext, BuildError, KeyId, NodeError, Skill, Status, TickContext, Value, ValueType,
@@ -68,10 +70,41 @@ pub struct MinJerkMove {
     axes: Axes,
     timing: MoveTiming,
     stiffness: [f64; 3],
+    spread: Option<Spread>,
     start: Isometry3<f64>,
     end: Isometry3<f64>,
     t0: f64,
     duration: f64,
+}
+
+/// A random offset added to a move's goal each time it starts: uniform in ±`half_width` per world
+/// axis, from a seeded stream, so that a collection tree's hits land at random places and the
+/// same seed gives the same places.
+#[derive(Debug, Clone)]
+pub struct Spread {
+    half_width: Vector3<f64>,
+    rng: Xoshiro256PlusPlus,
+}
+
+impl Spread {
+    /// Offsets in ±`half_width` (m) per axis, drawn from the stream of `seed`.
+    pub fn new(half_width: Vector3<f64>, seed: u64) -> Self {
+        Spread {
+            half_width,
+            rng: Xoshiro256PlusPlus::seed_from_u64(seed),
+        }
+    }
+
+    fn draw(&mut self) -> Vector3<f64> {
+        let mut d = Vector3::zeros();
+        for i in 0..3 {
+            let h = self.half_width[i];
+            if h > 0.0 {
+                d[i] = self.rng.random_range(-h..=h);
+            }
+        }
+        d
+    }
 }
 
 impl MinJerkMove {
@@ -90,6 +123,7 @@ impl MinJerkMove {
             axes: Axes::All,
             timing,
             stiffness,
+            spread: None,
             start: Isometry3::identity(),
             end: Isometry3::identity(),
             t0: 0.0,
@@ -100,6 +134,12 @@ impl MinJerkMove {
     /// The same move using only some coordinates of its goal.
     pub fn with_axes(mut self, axes: Axes) -> Self {
         self.axes = axes;
+        self
+    }
+
+    /// The same move with a random offset added to its goal at every start.
+    pub fn with_spread(mut self, spread: Spread) -> Self {
+        self.spread = Some(spread);
         self
     }
 
@@ -132,6 +172,9 @@ impl Skill for MinJerkMove {
                 }
             },
         };
+        if let Some(spread) = &mut self.spread {
+            goal += spread.draw();
+        }
         match self.axes {
             Axes::All => {}
             Axes::Horizontal => goal.z = p0.z,
@@ -319,6 +362,13 @@ pub struct ToParams {
     /// height, `z` moves straight up or down).
     #[param(choice("xyz", "xy", "z"), default = "xyz")]
     pub axes: String,
+    /// Half-widths (m) of a uniform random offset along world x, y, z added to the goal each time the
+    /// move starts (a collection tree's hits at random places); 0 on an axis adds nothing there.
+    #[param(default = (0.0, 0.0, 0.0))]
+    pub spread: (f64, f64, f64),
+    /// Seed of the `spread` offsets: the same seed gives the same places, in the same order.
+    #[param(default = 0)]
+    pub seed: u64,
     /// Peak speed of the minimum-jerk profile (m/s); sets its duration.
     #[param(default = 0.1, min = 1e-4, max = 1.0)]
     pub speed: f64,
@@ -368,7 +418,19 @@ pub fn build_to(p: ToParams, ctx: &mut BuildContext<'_>) -> Result<MinJerkMove, 
         settle: p.settle,
     }
     .check()?;
-    Ok(MinJerkMove::new(arm, &p.arm, goal, timing, check_stiffness(p.stiffness)?).with_axes(axes))
+    let spread = finite_vector("spread", p.spread)?;
+    if spread.iter().any(|h| *h < 0.0 || *h > 0.5) {
+        return Err(BuildError::param(
+            "spread",
+            "`spread` must be three half-widths between 0 and 0.5 m",
+        ));
+    }
+    let mut skill =
+        MinJerkMove::new(arm, &p.arm, goal, timing, check_stiffness(p.stiffness)?).with_axes(axes);
+    if spread != Vector3::zeros() {
+        skill = skill.with_spread(Spread::new(spread, p.seed));
+    }
+    Ok(skill)
 }
 
 /// `motion.lift`: the registered name.

@@ -782,3 +782,36 @@ fn progress_lets_a_moving_arm_be_and_fails_a_stalled_or_overloaded_one() {
         pushed.report.peak_force[0]
     );
 }
+
+/// The goals of the first `moves` starts of a spread `move_to`: the last target of a tree that
+/// repeats it once, twice, … (each move ends holding its goal).
+fn spread_goals(seed: u64, moves: usize) -> Vec<Vector3<f64>> {
+    let one = format!(
+        r#"Skill("move_to", (position: (0.5, 0.0, 0.25), spread: (0.04, 0.02, 0.0), seed: {seed}, speed: 0.2, tolerance: 0.001))"#
+    );
+    (1..=moves)
+        .map(|n| {
+            let r = run(&format!("Repeat({n}, {one})"), &[], false, 30.0);
+            assert_eq!(r.status, RunStatus::Success, "{}", last_error(&r));
+            r.cycles.last().unwrap().knife.target.translation.vector
+        })
+        .collect()
+}
+
+#[test]
+fn move_to_with_a_spread_lands_at_seeded_random_places_within_it() {
+    let goals = spread_goals(7, 4);
+    assert_eq!(goals.len(), 4, "{goals:?}");
+    let centre = Vector3::new(0.5, 0.0, 0.25);
+    for g in &goals {
+        let d = g - centre;
+        assert!(
+            d.x.abs() <= 0.04 && d.y.abs() <= 0.02 && d.z.abs() < 1e-9,
+            "{d:?}"
+        );
+    }
+    // Every start draws anew; the same seed draws the same places, another seed others.
+    assert!((goals[0] - goals[1]).norm() > 1e-4);
+    assert_eq!(goals, spread_goals(7, 4));
+    assert!((spread_goals(8, 1)[0] - goals[0]).norm() > 1e-4);
+}

@@ -8,8 +8,8 @@
 
 use super::expand::{At, Expander};
 use super::format::{
-    AttachedDef, AttachedList, ControlOp, DecoratorOp, MONITORS, NodeAst, SENSORS, TreeFile,
-    TreeNode,
+    AttachedDef, AttachedList, ControlOp, DecoratorOp, MONITORS, NodeAst, SENSORS, SubtreeDef,
+    TreeFile, TreeNode,
 };
 use super::includes::{Collected, Files, collect};
 use super::overrides::tree_params;
@@ -17,7 +17,7 @@ use super::params::Scope;
 use super::requires::check_requires;
 use crate::diag::Diagnostics;
 use crate::registry::Registry;
-use crate::ron_ast::Span;
+use crate::ron_ast::{Name, Span};
 use sous_api::{BackendInfo, Literal, NodeKind};
 use std::path::Path;
 use std::sync::Arc;
@@ -224,7 +224,7 @@ pub fn load_tree(
     };
     let scope = Scope::root(params.clone());
     let library_root = if options.library {
-        library_root(&main)
+        library_root(&main, &subtrees)
     } else {
         None
     };
@@ -274,20 +274,31 @@ pub fn load_tree(
 }
 
 /// The root of a file of subtrees only, checked (when asked) as if each subtree were used once with
-/// its own defaults.
-fn library_root(main: &TreeFile) -> Option<TreeNode> {
+/// its own defaults: the file's own, then those of the files it includes (by name), so that a key one
+/// of its subtrees reads is found written by an included one, as it is in a tree that uses them.
+fn library_root(
+    main: &TreeFile,
+    subtrees: &std::collections::HashMap<String, (Arc<Path>, SubtreeDef)>,
+) -> Option<TreeNode> {
     if main.root.is_some() || main.subtrees.is_empty() {
         return None;
     }
-    let uses = main
-        .subtrees
-        .iter()
-        .map(|s| TreeNode {
+    let own: Vec<&Name> = main.subtrees.iter().map(|s| &s.name).collect();
+    let mut included: Vec<&Name> = subtrees
+        .values()
+        .map(|(_, def)| &def.name)
+        .filter(|n| !own.iter().any(|o| o.text == n.text))
+        .collect();
+    included.sort_by(|a, b| a.text.cmp(&b.text));
+    let uses = own
+        .into_iter()
+        .chain(included)
+        .map(|name| TreeNode {
             ast: NodeAst::SubTree {
-                name: s.name.clone(),
+                name: name.clone(),
                 remap: Vec::new(),
             },
-            span: s.name.span,
+            span: name.span,
         })
         .collect();
     Some(TreeNode {
