@@ -285,6 +285,15 @@ impl Engine {
         )
     }
 
+    /// The arms a skill leaf declares it moves (empty for other leaves): what a recording or a
+    /// dataset says the knife was doing is the skill running on the knife's arm.
+    pub fn skill_arms(&self, leaf: usize) -> &[usize] {
+        match self.leaves.get(leaf).map(|l| &l.node) {
+            Some(LeafNode::Skill(skill)) => skill.arms(),
+            _ => &[],
+        }
+    }
+
     /// The error of a leaf's last failure, if it raised one.
     pub fn leaf_error(&self, leaf: usize) -> Option<&str> {
         self.leaves.get(leaf).and_then(|l| l.error.as_deref())

@@ -305,6 +305,11 @@ impl<'o, B: Backend> Executor<'o, B> {
         self.tree.engine.is_running(leaf)
     }
 
+    /// The arms a skill leaf moves (empty for other leaves).
+    pub fn skill_arms(&self, leaf: usize) -> &[usize] {
+        self.tree.engine.skill_arms(leaf)
+    }
+
     /// Transitions of the latest cycle.
     pub fn transitions(&self) -> &[Transition] {
         self.tree.engine.transitions()

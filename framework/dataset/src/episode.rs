@@ -51,7 +51,11 @@ pub struct EpisodeInfo {
 impl EpisodeInfo {
     /// The episode's name: `protocol/food/seed` (`protocol/-/seed` without a food).
     pub fn name(&self) -> String {
-        let food = if self.food.is_empty() { "-" } else { &self.food };
+        let food = if self.food.is_empty() {
+            "-"
+        } else {
+            &self.food
+        };
         format!("{}/{food}/{}", self.protocol, self.seed)
     }
 }
@@ -176,8 +180,8 @@ impl Windower {
         if c.wrench_t + 1e-9 >= self.next_wrench_t {
             self.extractor.push_wrench(c.wrench);
             // On the 100 Hz grid, whatever the robot's wrench rate.
-            self.next_wrench_t = (self.next_wrench_t + 1.0 / WRENCH_RATE_HZ)
-                .max(c.wrench_t + 0.5 / WRENCH_RATE_HZ);
+            self.next_wrench_t =
+                (self.next_wrench_t + 1.0 / WRENCH_RATE_HZ).max(c.wrench_t + 0.5 / WRENCH_RATE_HZ);
         }
         self.cycles.push_back(CycleRecord {
             t: c.t,
@@ -241,15 +245,15 @@ impl Windower {
                 t_start,
                 t_end,
                 skill: c.skill.to_string(),
-                skill_t: (c.t - c.skill_since).max(0.0),
+                skill_t: (t_end - c.skill_since).max(0.0),
                 truth: truth.map(|s| s.name().to_string()).unwrap_or_default(),
                 truth_fraction,
                 label: String::new(),
                 phi_x_cm: info.phi_cm[0],
                 phi_z_cm: info.phi_cm[1],
                 force_z: c.wrench[2] as f32,
-                force_norm: (c.wrench[0].powi(2) + c.wrench[1].powi(2) + c.wrench[2].powi(2))
-                    .sqrt() as f32,
+                force_norm: (c.wrench[0].powi(2) + c.wrench[1].powi(2) + c.wrench[2].powi(2)).sqrt()
+                    as f32,
                 audio_rms,
                 features,
             });
@@ -276,7 +280,10 @@ fn majority(
 ) -> (Option<ContactState>, f32) {
     let mut counts = [0usize; ContactState::ALL.len()];
     let mut total = 0usize;
-    for r in cycles.iter().filter(|r| r.t > t_start && r.t <= t_end + 1e-9) {
+    for r in cycles
+        .iter()
+        .filter(|r| r.t > t_start && r.t <= t_end + 1e-9)
+    {
         if let Some(s) = r.truth
             && let Some(i) = ContactState::ALL.iter().position(|x| *x == s)
         {
@@ -296,4 +303,100 @@ fn majority(
         return (None, 0.0);
     }
     (Some(ContactState::ALL[i]), *n as f32 / total as f32)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn info() -> EpisodeInfo {
+        EpisodeInfo {
+            protocol: "food_hits".into(),
+            food: "kiwi".into(),
+            seed: 3,
+            phi_cm: [1.5, -0.5],
+        }
+    }
+
+    /// One second at 1 kHz: 44.1 audio frames a cycle (44 or 45), in the air for 0.6 s, then on
+    /// the food.
+    fn windows(windowing: Windowing) -> Vec<WindowRow> {
+        let mut w = Windower::new(info(), windowing, 44_100.0, MICS).unwrap();
+        let mut sent = 0usize;
+        for k in 1..=1000 {
+            let t = k as f64 / 1000.0;
+            let frames = (t * 44_100.0).round() as usize - sent;
+            let audio: Vec<f32> = (0..frames * MICS)
+                .map(|i| (0.01 * ((sent * MICS + i) as f32 * 0.37).sin()) * (1 + i % MICS) as f32)
+                .collect();
+            sent += frames;
+            let contact = t > 0.6;
+            w.cycle(&CycleData {
+                t,
+                audio: &audio,
+                wrench: [0.0, 0.0, if contact { 2.0 } else { 0.1 }, 0.0, 0.0, 0.0],
+                wrench_t: t,
+                skill: if contact {
+                    "hold"
+                } else {
+                    "move_until_contact"
+                },
+                skill_since: if contact { 0.6 } else { 0.0 },
+                truth: Some(if contact {
+                    ContactState::HittingObject
+                } else {
+                    ContactState::InAir
+                }),
+            })
+            .unwrap();
+        }
+        w.finish()
+    }
+
+    #[test]
+    fn windows_end_every_hop_with_their_context_and_the_truth_of_most_of_them() {
+        let rows = windows(Windowing::default());
+        // Windows end at 0.1, 0.11, …, 1.0 s.
+        assert_eq!(rows.len(), 91);
+        assert!((rows[0].t_end - 0.1).abs() < 1e-9 && (rows[90].t_end - 1.0).abs() < 1e-9);
+        assert!(rows.iter().all(|r| r.features.len() == WindowRow::FEATURES));
+        assert_eq!(rows[5].episode, "food_hits/kiwi/3");
+        assert_eq!((rows[5].phi_x_cm, rows[5].phi_z_cm), (1.5, -0.5));
+        // Louder microphones have larger RMS: the columns follow the channels.
+        assert!(rows[5].audio_rms[3] > rows[5].audio_rms[0] * 3.0);
+        let at = |t: f64| rows.iter().find(|r| (r.t_end - t).abs() < 1e-6).unwrap();
+        // The window (0.55, 0.65] is half in the air: the earlier class wins a tie; (0.56, 0.66]
+        // is mostly on the food.
+        assert_eq!(at(0.65).truth, "in_air");
+        assert_eq!(at(0.66).truth, "hitting_object");
+        assert!((at(0.66).truth_fraction - 0.6).abs() < 0.02);
+        assert_eq!(at(0.8).skill, "hold");
+        assert!((at(0.8).skill_t - 0.2).abs() < 1e-9);
+        // The newest wrench sample is the last of the 60 wrench features' z column.
+        assert_eq!(at(0.8).features[772 + 9 * 6 + 2], 2.0);
+        assert!((at(0.8).force_norm - 2.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn the_paper_windows_do_not_overlap_and_bad_timing_is_refused() {
+        let rows = windows(Windowing {
+            window_s: 0.1,
+            hop_s: 0.1,
+        });
+        assert_eq!(rows.len(), 10);
+        for bad in [(0.1, 0.0), (0.1, 0.2), (0.001, 0.001), (f64::NAN, 0.01)] {
+            let windowing = Windowing {
+                window_s: bad.0,
+                hop_s: bad.1,
+            };
+            assert!(
+                Windower::new(info(), windowing, 44_100.0, MICS).is_err(),
+                "{bad:?}"
+            );
+        }
+        assert!(matches!(
+            Windower::new(info(), Windowing::default(), 44_100.0, 2),
+            Err(EpisodeError::Microphones(2))
+        ));
+    }
 }

@@ -172,10 +172,11 @@ struct Segment {
     end: f64,
 }
 
-/// The knife's force magnitude at 100 Hz, rebuilt from the rows' wrench features (each row holds
-/// the ten latest samples, oldest first), with its time grid.
-fn force_series(rows: &[WindowRow]) -> (f64, Vec<f64>) {
-    let mut samples: BTreeMap<i64, f64> = BTreeMap::new();
+/// The knife's force at 100 Hz along world x, y and z, rebuilt from the rows' wrench features (each
+/// row holds the ten latest samples, oldest first), with the time of its first sample. A gap (a
+/// hop longer than the window) holds the last sample.
+fn force_series(rows: &[WindowRow]) -> (f64, [Vec<f64>; 3]) {
+    let mut samples: BTreeMap<i64, [f64; 3]> = BTreeMap::new();
     for r in rows {
         if r.features.len() < AUDIO_LEN + WRENCH_SAMPLES * WRENCH_AXES {
             continue;
@@ -183,26 +184,26 @@ fn force_series(rows: &[WindowRow]) -> (f64, Vec<f64>) {
         for s in 0..WRENCH_SAMPLES {
             let base = AUDIO_LEN + s * WRENCH_AXES;
             let f = &r.features[base..base + 3];
-            let norm = f
-                .iter()
-                .map(|v| f64::from(*v) * f64::from(*v))
-                .sum::<f64>()
-                .sqrt();
             let t = r.t_end - (WRENCH_SAMPLES - 1 - s) as f64 / RATE;
-            samples.insert((t * RATE).round() as i64, norm);
+            samples.insert(
+                (t * RATE).round() as i64,
+                [f64::from(f[0]), f64::from(f[1]), f64::from(f[2])],
+            );
         }
     }
+    let mut out: [Vec<f64>; 3] = Default::default();
     let Some((&first, _)) = samples.iter().next() else {
-        return (0.0, Vec::new());
+        return (0.0, out);
     };
     let last = samples.keys().next_back().copied().unwrap_or(first);
-    let mut out = Vec::with_capacity((last - first + 1) as usize);
-    let mut held = 0.0;
+    let mut held = [0.0; 3];
     for k in first..=last {
         if let Some(v) = samples.get(&k) {
             held = *v;
         }
-        out.push(held);
+        for (axis, v) in out.iter_mut().zip(held) {
+            axis.push(v);
+        }
     }
     (first as f64 / RATE, out)
 }
@@ -213,10 +214,7 @@ fn force_events(t0: f64, force: &[f64]) -> Vec<f64> {
     if force.len() < 8 {
         return Vec::new();
     }
-    // Noise from the median absolute first difference, so that contact steps do not inflate it.
-    let mut diffs: Vec<f64> = force.windows(2).map(|w| (w[1] - w[0]).abs()).collect();
-    diffs.sort_by(f64::total_cmp);
-    let sigma = (diffs[diffs.len() / 2] / 0.6745 / std::f64::consts::SQRT_2).max(0.02);
+    let sigma = noise(force);
     let z: Vec<f64> = force.iter().map(|v| v / sigma).collect();
     let mut events = Vec::new();
     let prior = NormalGamma {
@@ -248,10 +246,13 @@ fn force_events(t0: f64, force: &[f64]) -> Vec<f64> {
     let rising: Vec<f64> = force.iter().map(|v| v - baseline).collect();
     let falling: Vec<f64> = force.iter().map(|v| -v).collect();
     for signal in [&rising, &falling] {
-        if let Ok(found) = gradient::onsets(signal, &GradientParams {
-            min_level: f64::NEG_INFINITY,
-            ..params
-        }) {
+        if let Ok(found) = gradient::onsets(
+            signal,
+            &GradientParams {
+                min_level: f64::NEG_INFINITY,
+                ..params
+            },
+        ) {
             // An onset is reported at the end of the fitted window's first steep stretch; the
             // event began about a window earlier.
             let w = (params.window * RATE).round() as usize;
@@ -270,7 +271,8 @@ fn segments(rows: &[WindowRow]) -> Vec<Segment> {
     for r in rows {
         let start = r.t_end - r.skill_t;
         match out.last_mut() {
-            Some(s) if s.skill == r.skill && (s.start - start).abs() < 1e-6 => s.end = r.t_end,
+            // Starts agree to the audio sample and the control cycle (1 ms).
+            Some(s) if s.skill == r.skill && (s.start - start).abs() < 2e-3 => s.end = r.t_end,
             _ => out.push(Segment {
                 skill: r.skill.clone(),
                 start: if r.skill.is_empty() { r.t_start } else { start },
@@ -281,95 +283,143 @@ fn segments(rows: &[WindowRow]) -> Vec<Segment> {
     out
 }
 
-/// The class a skill implies in a protocol, and whether it is a contact the skill begins in, ends
-/// in, or holds throughout.
-fn context_class(protocol: &str, skill: &str, previous: ContactState) -> ContactState {
-    let on_board = matches!(protocol, "board_hits" | "board_scrapes" | "air_slicing");
-    let hit = if on_board {
-        ContactState::HittingBoard
-    } else {
-        ContactState::HittingObject
-    };
-    match skill {
-        "hold" if previous != ContactState::InAir => previous,
-        // The press onto the surface before a scrape; elsewhere a move_to after a contact (the
-        // localisation's back-off, the move up to clearance) leaves it.
-        "move_to" if previous != ContactState::InAir && protocol.ends_with("scrapes") => previous,
-        "move_relative" if previous != ContactState::InAir => {
-            if on_board {
-                ContactState::ScrapingBoard
-            } else {
-                ContactState::ScrapingObject
-            }
-        }
-        "slice_dmp" | "press" if protocol == "slicing" => ContactState::SlicingObject,
-        "move_until_contact" => hit,
-        _ => ContactState::InAir,
+/// The events found in the knife's force.
+struct Force {
+    events: Vec<f64>,
+}
+
+impl Force {
+    fn of(rows: &[WindowRow]) -> Force {
+        let (t0, [fx, _, fz]) = force_series(rows);
+        // The contacts push the knife up (onto the board or the food) or back along x (onto the
+        // food's free end): the events of both axes.
+        let mut events = force_events(t0, &fz);
+        events.extend(force_events(t0, &fx));
+        events.sort_by(f64::total_cmp);
+        Force { events }
+    }
+
+    /// The event nearest `t` within `[t - before, t + after]`.
+    fn nearest(&self, t: f64, before: f64, after: f64) -> Option<f64> {
+        self.events
+            .iter()
+            .copied()
+            .filter(|e| *e >= t - before && *e <= t + after)
+            .min_by(|a, b| (a - t).abs().total_cmp(&(b - t).abs()))
     }
 }
 
-/// The paper's labels of one episode as a timeline.
+/// The noise of a force trace: the median absolute first difference, scaled to a standard deviation,
+/// so that contact steps do not inflate it.
+fn noise(force: &[f64]) -> f64 {
+    let mut diffs: Vec<f64> = force.windows(2).map(|w| (w[1] - w[0]).abs()).collect();
+    if diffs.is_empty() {
+        return 0.02;
+    }
+    diffs.sort_by(f64::total_cmp);
+    (diffs[diffs.len() / 2] / 0.6745 / std::f64::consts::SQRT_2).max(0.02)
+}
+
+/// The paper's labels of one episode as a timeline: the skills' classes, with each contact begun at
+/// the force event nearest the skill switch that noticed it, and ended at the event nearest the
+/// start of the skill that leaves it.
 fn paper_timeline(rows: &[WindowRow]) -> Timeline {
     let Some(first) = rows.first() else {
         return Timeline::default();
     };
     let protocol = first.protocol.as_str();
-    let (t0, force) = force_series(rows);
-    let events = force_events(t0, &force);
-    let nearest = |t: f64, before: f64, after: f64| -> Option<f64> {
-        events
-            .iter()
-            .copied()
-            .filter(|e| *e >= t - before && *e <= t + after)
-            .min_by(|a, b| (a - t).abs().total_cmp(&(b - t).abs()))
-    };
+    let scrapes = protocol.ends_with("scrapes");
+    let force = Force::of(rows);
     let segs = segments(rows);
     let mut pieces: Vec<(f64, ContactState)> = Vec::new();
     let mut state = ContactState::InAir;
+    // Whether the current contact is one the localisation made (it is left at once), and how many
+    // skills have run in the protocol's own contact.
+    let mut localising = false;
+    let mut in_contact_skills = 0;
+
     for (i, seg) in segs.iter().enumerate() {
-        let class = context_class(protocol, &seg.skill, state);
-        let next_skill = segs.get(i + 1).map(|s| s.skill.as_str()).unwrap_or("");
+        let ends_in_contact = segs.get(i + 1).is_some_and(|s| !s.skill.is_empty());
+        let leave = |pieces: &mut Vec<(f64, ContactState)>, state: ContactState| {
+            pieces.push((seg.start, state));
+            // The knife comes off at the force event after the skill started.
+            let off = force.nearest(seg.start, 0.0, 0.1).unwrap_or(seg.start);
+            pieces.push((off, ContactState::InAir));
+        };
         match seg.skill.as_str() {
-            // In the air until the contact that ends the move: the board under the knife on the
-            // localisation's first move and on the board protocols, the food otherwise.
+            // In the air until the contact that ends the move.
             "move_until_contact" => {
                 pieces.push((seg.start, ContactState::InAir));
-                let ends_in_contact = !next_skill.is_empty();
+                state = ContactState::InAir;
                 if ends_in_contact {
-                    let hit = if protocol == "slicing" || !is_board_move(&segs, i, protocol) {
-                        class
-                    } else {
+                    let board = is_board_move(&segs, i, protocol);
+                    let hit = if board {
                         ContactState::HittingBoard
+                    } else {
+                        ContactState::HittingObject
                     };
-                    let onset = nearest(seg.end, SEARCH_S, 0.02).unwrap_or(seg.end);
+                    let onset = force.nearest(seg.end, SEARCH_S, 0.02).unwrap_or(seg.end);
                     pieces.push((onset, hit));
                     state = hit;
-                } else {
-                    state = ContactState::InAir;
+                    localising = is_localisation(&segs, i, protocol);
+                    in_contact_skills = 0;
                 }
             }
-            "slice_dmp" if protocol == "slicing" => {
+            "slice_dmp" | "press" if protocol == "slicing" => {
                 pieces.push((seg.start, ContactState::SlicingObject));
-                // The strike on the board that ends the slice: the force event nearest its end.
-                let strike = nearest(seg.end, SEARCH_S, 0.0).unwrap_or(seg.end);
-                pieces.push((strike, ContactState::HittingBoard));
-                state = ContactState::HittingBoard;
+                state = ContactState::SlicingObject;
+                localising = false;
+                if seg.skill == "slice_dmp" && ends_in_contact {
+                    // The strike on the board that ends the slice: the force event nearest its end.
+                    let strike = force.nearest(seg.end, SEARCH_S, 0.0).unwrap_or(seg.end);
+                    pieces.push((strike, ContactState::HittingBoard));
+                    state = ContactState::HittingBoard;
+                }
             }
-            _ => {
-                if state != ContactState::InAir && class == ContactState::InAir {
-                    // The skill starts in contact and leaves it: the force says when.
-                    let off = nearest(seg.start, 0.02, SEARCH_S).unwrap_or(seg.start);
-                    pieces.push((seg.start, state));
-                    pieces.push((off, ContactState::InAir));
+            _ if state == ContactState::InAir => pieces.push((seg.start, ContactState::InAir)),
+            // The protocol's own contact: resting on the surface (a hold, the first move_to, which
+            // presses onto it), then, on the scrapes, sliding along it (the move_tos after).
+            "hold" | "move_to" if !localising && protocol != "slicing" => {
+                let resting = seg.skill == "hold" || in_contact_skills == 0 || !scrapes;
+                let class = match (resting, state) {
+                    (true, s) => s,
+                    (false, ContactState::HittingBoard | ContactState::ScrapingBoard) => {
+                        ContactState::ScrapingBoard
+                    }
+                    (false, _) => ContactState::ScrapingObject,
+                };
+                if seg.skill == "move_to" && !scrapes && in_contact_skills > 0 {
+                    leave(&mut pieces, state);
+                    state = ContactState::InAir;
                 } else {
                     pieces.push((seg.start, class));
+                    state = class;
+                    in_contact_skills += 1;
                 }
-                state = class;
+            }
+            // Anything else leaves the contact (a lift, the move up after a slice, the
+            // localisation's back-off).
+            _ => {
+                leave(&mut pieces, state);
+                state = ContactState::InAir;
             }
         }
     }
     pieces.sort_by(|a, b| a.0.total_cmp(&b.0));
     Timeline { pieces }
+}
+
+/// Whether the `move_until_contact` at `i` is one of the localisation's two (down onto the board,
+/// then along x onto the food's free end): the first two of a food protocol.
+fn is_localisation(segs: &[Segment], i: usize, protocol: &str) -> bool {
+    if matches!(protocol, "board_hits" | "board_scrapes" | "air_slicing") {
+        return false;
+    }
+    segs[..i]
+        .iter()
+        .filter(|s| s.skill == "move_until_contact")
+        .count()
+        < 2
 }
 
 /// Whether the `move_until_contact` at `i` comes down onto the board rather than the food: on the
@@ -380,4 +430,110 @@ fn is_board_move(segs: &[Segment], i: usize, protocol: &str) -> bool {
         return true;
     }
     !segs[..i].iter().any(|s| s.skill == "move_until_contact")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Rows every 10 ms of a board hit: moving down until 0.65 s (the skill notices the contact
+    /// 70 ms after the strike at 0.58 s), resting on the board until 1.0 s, lifting off after.
+    fn hit(noise: f64) -> Vec<WindowRow> {
+        let force = |t: f64| {
+            let wiggle = noise * ((t * 7919.0).sin() * 43758.5453).fract();
+            wiggle
+                + if t < 0.58 {
+                    0.2
+                } else if t < 1.02 {
+                    2.5
+                } else {
+                    0.2
+                }
+        };
+        let truth = |t: f64| {
+            if (0.58..1.02).contains(&t) {
+                "hitting_board"
+            } else {
+                "in_air"
+            }
+        };
+        (10..=150)
+            .map(|k| {
+                let t_end = k as f64 / 100.0;
+                let (skill, since) = if t_end <= 0.65 {
+                    ("move_until_contact", 0.0)
+                } else if t_end <= 1.0 {
+                    ("move_to", 0.65)
+                } else {
+                    ("lift", 1.0)
+                };
+                let mut features = vec![0.0f32; WindowRow::FEATURES];
+                for s in 0..WRENCH_SAMPLES {
+                    let t = t_end - (WRENCH_SAMPLES - 1 - s) as f64 / RATE;
+                    features[AUDIO_LEN + s * WRENCH_AXES + 2] = force(t) as f32;
+                }
+                // The truth of most of the window (0.05 s either side of its middle).
+                let mid = t_end - 0.05;
+                WindowRow {
+                    episode: "board_hits/-/1".into(),
+                    protocol: "board_hits".into(),
+                    food: String::new(),
+                    seed: 1,
+                    index: k - 10,
+                    t_start: t_end - 0.1,
+                    t_end,
+                    skill: skill.into(),
+                    skill_t: t_end - since,
+                    truth: truth(mid + 1e-6).into(),
+                    truth_fraction: 1.0,
+                    label: String::new(),
+                    phi_x_cm: 0.0,
+                    phi_z_cm: 0.0,
+                    force_z: force(t_end) as f32,
+                    force_norm: force(t_end) as f32,
+                    audio_rms: [0.0; 4],
+                    features,
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_paper_labels_move_the_skill_switch_onto_the_force_event() {
+        for noise in [0.0, 0.1] {
+            let mut rows = hit(noise);
+            label_episode(&mut rows, LabelSource::Paper);
+            let label = |t: f64| {
+                rows.iter()
+                    .find(|r| (r.t_end - t).abs() < 1e-6)
+                    .map(|r| r.label.clone())
+                    .unwrap_or_default()
+            };
+            // The window (0.55, 0.65] is mostly after the strike, though the skill switched at
+            // its end: it is a hit. The moves around it are in the air.
+            assert_eq!(label(0.65), "hitting_board", "noise {noise}");
+            assert_eq!(label(0.6), "in_air", "noise {noise}");
+            assert_eq!(label(0.9), "hitting_board", "noise {noise}");
+            assert_eq!(label(1.4), "in_air", "noise {noise}");
+            let mut a = Agreement::default();
+            a.add(&rows);
+            assert!(a.accuracy() >= 0.95, "noise {noise}: {:?}", a.counts);
+        }
+    }
+
+    #[test]
+    fn truth_labels_copy_the_truth_and_the_agreement_counts_per_class() {
+        let mut rows = hit(0.0);
+        label_episode(&mut rows, LabelSource::Truth);
+        assert!(rows.iter().all(|r| r.label == r.truth));
+        rows[0].label = "hitting_board".into();
+        let mut a = Agreement::default();
+        a.add(&rows);
+        assert_eq!(a.total(), rows.len());
+        let air = &a.per_class()[0];
+        assert_eq!(air.0, ContactState::InAir);
+        assert!(air.2 < 1.0 && air.3 == 1.0, "{air:?}");
+        assert_eq!("paper".parse::<LabelSource>(), Ok(LabelSource::Paper));
+        assert!("guess".parse::<LabelSource>().is_err());
+    }
 }

@@ -15,7 +15,10 @@
 //! order, then the 832 features under their layout names (`mic0.mfcc.0` … `wrench.t-0.tz`):
 //! [`store::column_names`] lists them, and `check_dataset.py` checks files with pandas and pyarrow.
 
+pub mod episode;
+pub mod label;
 pub mod store;
 pub mod window;
 
+pub use episode::{CycleData, EpisodeError, EpisodeInfo, Windower, Windowing};
 pub use window::{MICS, WindowRow};
