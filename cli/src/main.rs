@@ -44,6 +44,14 @@ enum Command {
     Demo(cmd::demo::Args),
     /// Inspect and run ONNX models as the learned monitors load them.
     Model(cmd::model::Args),
+    /// Collect the learned monitors' training data on the simulator: the paper's protocols over
+    /// foods and seeds, as a windowed Parquet dataset.
+    Collect(cmd::collect::Args),
+    /// Label a collected dataset (the paper's procedure or the simulator's truth) and report the
+    /// labels' agreement with the truth.
+    Label(cmd::label::Args),
+    /// Train one of the paper's networks on a collected dataset and write it as ONNX.
+    Train(cmd::train::Args),
 }
 
 fn main() -> ExitCode {
@@ -80,6 +88,9 @@ fn main() -> ExitCode {
         Command::Robot(args) => cmd::robot::run(args),
         Command::Demo(args) => cmd::demo::run(args),
         Command::Model(args) => cmd::model::run(args),
+        Command::Collect(args) => cmd::collect::run(args),
+        Command::Label(args) => cmd::label::run(args),
+        Command::Train(args) => cmd::train::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -55,6 +55,13 @@ pub const POPULATION: (u32, u32) = (2, 256);
 /// Worker threads (`tune --threads`, `bench cutting --threads`).
 pub const THREADS: (usize, usize) = (1, 1024);
 
+/// Seeds of `sous collect --seeds` (`A-B` or `N` for 1..=N): at most this many in one collection.
+pub const COLLECT_SEEDS: u64 = 100_000;
+/// Window of `sous collect --window` (s): a few STFT frames to a second.
+pub const COLLECT_WINDOW_S: (f64, f64) = (0.02, 1.0);
+/// Hop of `sous collect --hop` (s): one cycle of a 1 kHz robot to a second.
+pub const COLLECT_HOP_S: (f64, f64) = (0.001, 1.0);
+
 /// A finite number within `[min, max]`.
 fn float(s: &str, (min, max): (f64, f64), unit: &str) -> Result<f64, String> {
     let v: f64 = s
@@ -203,6 +210,45 @@ pub fn threads(s: &str) -> Result<usize, String> {
     whole(s, THREADS)
 }
 
+/// `collect --seeds A-B` (inclusive) or `N` (1..=N).
+pub fn seed_range(s: &str) -> Result<std::ops::RangeInclusive<u64>, String> {
+    let t = s.trim();
+    let (a, b) = match t.split_once('-') {
+        Some((a, b)) => (a.trim(), b.trim()),
+        None => ("1", t),
+    };
+    let parse = |x: &str| -> Result<u64, String> {
+        x.parse()
+            .map_err(|_| format!("`{s}` is not a seed range: expected A-B or N (whole numbers)"))
+    };
+    let (a, b) = (parse(a)?, parse(b)?);
+    if a > b || b == 0 {
+        return Err(format!("`{s}`: the range is empty"));
+    }
+    if b - a >= COLLECT_SEEDS {
+        return Err(format!(
+            "`{s}`: at most {COLLECT_SEEDS} seeds in one collection"
+        ));
+    }
+    Ok(a..=b)
+}
+
+/// `train --validation`: a fraction of the rows in [0, 1) (0 for no validation).
+pub fn validation_fraction(s: &str) -> Result<f32, String> {
+    let v = float(s, (0.0, 0.95), "")?;
+    Ok(v as f32)
+}
+
+/// `collect --window` (s).
+pub fn collect_window(s: &str) -> Result<f64, String> {
+    float(s, COLLECT_WINDOW_S, " s")
+}
+
+/// `collect --hop` (s).
+pub fn collect_hop(s: &str) -> Result<f64, String> {
+    float(s, COLLECT_HOP_S, " s")
+}
+
 /// `tune --shard K/N`.
 pub fn shard(s: &str) -> Result<sous_tune::Shard, String> {
     s.parse().map_err(|e: sous_tune::ShardError| e.to_string())
@@ -218,6 +264,16 @@ pub fn food(s: &str) -> Result<String, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn seed_ranges_are_inclusive_and_refuse_empty_or_huge_ones() {
+        assert_eq!(seed_range("3-5"), Ok(3..=5));
+        assert_eq!(seed_range("4"), Ok(1..=4));
+        assert_eq!(seed_range(" 7 - 7 "), Ok(7..=7));
+        for bad in ["5-3", "0", "x", "1-", "-3", "1-200000"] {
+            assert!(seed_range(bad).is_err(), "{bad}");
+        }
+    }
 
     #[test]
     fn values_outside_their_range_are_refused_naming_it() {

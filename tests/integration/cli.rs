@@ -350,7 +350,9 @@ fn bench_cutting_prints_a_time_per_slice_for_each_food() {
 #[test]
 fn every_shipped_tree_validates() {
     let mut checked = 0;
-    for entry in std::fs::read_dir(project_root().join("trees")).unwrap() {
+    let trees = project_root().join("trees");
+    let collect = std::fs::read_dir(trees.join("collect")).unwrap();
+    for entry in std::fs::read_dir(&trees).unwrap().chain(collect) {
         let path = entry.unwrap().path();
         if path.extension().is_some_and(|e| e == "ron") {
             let out = sous_in_project(&["validate", path.to_str().unwrap()]);
@@ -364,7 +366,10 @@ fn every_shipped_tree_validates() {
             checked += 1;
         }
     }
-    assert!(checked >= 4, "trees/ holds the shipped trees");
+    assert!(
+        checked >= 12,
+        "trees/ and trees/collect/ hold the shipped trees"
+    );
 }
 
 /// `robots/sim.ron` with `faults` replaced, written to a scratch folder.

@@ -14,6 +14,7 @@ mod engine;
 mod every_node;
 mod fuzz;
 mod hostile;
+mod learning;
 mod malformed;
 mod model;
 mod plugins;

@@ -231,7 +231,11 @@ pub fn run(args: Args) -> CliResult {
     };
     print_table(&summary);
     let robot_s: f64 = summary.episodes.iter().map(|e| e.robot_s).sum();
-    let threads = pool.current_num_threads();
+    // Fewer episodes than threads leave threads idle: the rate is per thread that had work.
+    let threads = pool
+        .current_num_threads()
+        .min(summary.episodes.len())
+        .max(1);
     println!(
         "{} episodes, {:.0} s of robot time, in {:.1} s on {threads} thread{}: {:.1} episodes per minute per thread",
         summary.episodes.len(),
@@ -367,19 +371,23 @@ fn episode(
     let stem = format!(
         "{}__{}__s{}",
         job.protocol,
-        if job.food.is_empty() { "none" } else { &job.food },
+        if job.food.is_empty() {
+            "none"
+        } else {
+            &job.food
+        },
         job.seed
     );
-    let mut windower = Windower::new(
-        episode_info,
-        windowing,
-        info.audio_rate,
-        info.mics.len(),
-    )
-    .map_err(|e| CliError::BadInput(format!("{name}: {e}")))?;
+    let mut windower = Windower::new(episode_info, windowing, info.audio_rate, info.mics.len())
+        .map_err(|e| CliError::BadInput(format!("{name}: {e}")))?;
     let safety = sim.setup().safety.clone();
-    let mut executor = Executor::new(sim, built, paths.clone(), RunOptions::new(EPISODE_MAX_S, safety))
-        .map_err(CliError::BadInput)?;
+    let mut executor = Executor::new(
+        sim,
+        built,
+        paths.clone(),
+        RunOptions::new(EPISODE_MAX_S, safety),
+    )
+    .map_err(CliError::BadInput)?;
     if args.record {
         let path = args.out.join("episodes").join(format!("{stem}.mcap"));
         let rec = Recorder::create(&path, paths.clone())
@@ -601,7 +609,10 @@ fn print_table(s: &CollectSummary) {
             *labels.entry(k).or_default() += n;
         }
     }
-    println!("{:<16} {:>8} {:>9} {:>9}", "protocol", "episodes", "windows", "failures");
+    println!(
+        "{:<16} {:>8} {:>9} {:>9}",
+        "protocol", "episodes", "windows", "failures"
+    );
     for (p, (n, w, f)) in &by_protocol {
         println!("{p:<16} {n:>8} {w:>9} {f:>9}");
     }
@@ -664,8 +675,9 @@ fn merge(args: &Args) -> CliResult {
     for f in &files {
         let text = std::fs::read_to_string(f)
             .map_err(|e| CliError::BadInput(format!("{}: cannot read: {e}", f.display())))?;
-        let s: CollectSummary = serde_json::from_str(&text)
-            .map_err(|e| CliError::BadInput(format!("{}: not a collect summary: {e}", f.display())))?;
+        let s: CollectSummary = serde_json::from_str(&text).map_err(|e| {
+            CliError::BadInput(format!("{}: not a collect summary: {e}", f.display()))
+        })?;
         parts.push((f, s));
     }
     let first = &parts[0].1;
@@ -701,7 +713,11 @@ fn merge(args: &Args) -> CliResult {
     let mut episodes: Vec<EpisodeSummary> =
         parts.iter().flat_map(|(_, s)| s.episodes.clone()).collect();
     episodes.sort_by(|a, b| {
-        (a.seed, protocol_rank(&a.protocol), &a.food).cmp(&(b.seed, protocol_rank(&b.protocol), &b.food))
+        (a.seed, protocol_rank(&a.protocol), &a.food).cmp(&(
+            b.seed,
+            protocol_rank(&b.protocol),
+            &b.food,
+        ))
     });
     for e in &episodes {
         let path = args.out.join(&e.file);
@@ -730,5 +746,8 @@ fn merge(args: &Args) -> CliResult {
 }
 
 fn protocol_rank(p: &str) -> usize {
-    PROTOCOLS.iter().position(|(n, _)| *n == p).unwrap_or(usize::MAX)
+    PROTOCOLS
+        .iter()
+        .position(|(n, _)| *n == p)
+        .unwrap_or(usize::MAX)
 }

@@ -98,11 +98,14 @@ pub fn load_and_build(args: &TreeArgs, library: bool) -> Result<Loaded, CliError
         .describe_setup(&args.robot)
         .map_err(|e| CliError::BadInput(e.message))?;
     let info = description.info.clone();
-    let optional_overrides = args
+    // A tree that declares `food` or `seed` gets the run's (the collection trees draw their random
+    // places from `seed`); other trees are not told.
+    let mut optional_overrides: Vec<(String, String)> = args
         .food
         .iter()
         .map(|f| ("food".to_string(), f.clone()))
         .collect();
+    optional_overrides.push(("seed".into(), args.seed.to_string()));
     let options = LoadOptions {
         overrides,
         optional_overrides,
