@@ -233,6 +233,14 @@ pub fn seed_range(s: &str) -> Result<std::ops::RangeInclusive<u64>, String> {
     Ok(a..=b)
 }
 
+/// `train --validation-seeds A-B` (inclusive) or `S` (that seed alone).
+pub fn held_out_seeds(s: &str) -> Result<std::ops::RangeInclusive<u64>, String> {
+    match s.trim().parse::<u64>() {
+        Ok(one) => Ok(one..=one),
+        Err(_) => seed_range(s),
+    }
+}
+
 /// `train --validation`: a fraction of the rows in [0, 1) (0 for no validation).
 pub fn validation_fraction(s: &str) -> Result<f32, String> {
     let v = float(s, (0.0, 0.95), "")?;
@@ -270,6 +278,8 @@ mod tests {
         assert_eq!(seed_range("3-5"), Ok(3..=5));
         assert_eq!(seed_range("4"), Ok(1..=4));
         assert_eq!(seed_range(" 7 - 7 "), Ok(7..=7));
+        assert_eq!(held_out_seeds("3"), Ok(3..=3));
+        assert_eq!(held_out_seeds("3-4"), Ok(3..=4));
         for bad in ["5-3", "0", "x", "1-", "-3", "1-200000"] {
             assert!(seed_range(bad).is_err(), "{bad}");
         }

@@ -152,7 +152,7 @@ pub fn run(args: Args) -> CliResult {
         return merge(&args);
     }
     let root = project_root(&Arc::from(args.robot.as_path()));
-    let foods = foods(&args.foods, &root)?;
+    let (foods, uncuttable) = foods(&args.foods, &root)?;
     let protocols = protocols(&args.protocols)?;
     for (p, _) in &protocols {
         let tree = root.join("trees/collect").join(format!("{p}.ron"));
@@ -164,7 +164,7 @@ pub fn run(args: Args) -> CliResult {
         }
     }
     let shard = args.shard.unwrap_or(Shard::ALL);
-    let jobs: Vec<Job> = jobs(&protocols, &foods, args.seeds.clone())
+    let jobs: Vec<Job> = jobs(&protocols, &foods, &uncuttable, args.seeds.clone())
         .into_iter()
         .enumerate()
         .filter(|(i, _)| shard.takes(*i))
@@ -257,10 +257,13 @@ pub fn run(args: Args) -> CliResult {
     Ok(())
 }
 
-/// The episodes of a collection, in a fixed order: by seed, then protocol, then food.
+/// The episodes of a collection, in a fixed order: by seed, then protocol, then food. The slicing
+/// protocol skips the foods that cannot be cut (corn, a spaghetti squash, a frozen lemon): the knife
+/// only bounces on them, and their touch is in the food hits.
 fn jobs(
     protocols: &[(&'static str, Board)],
     foods: &[String],
+    uncuttable: &[String],
     seeds: std::ops::RangeInclusive<u64>,
 ) -> Vec<Job> {
     let mut out = Vec::new();
@@ -268,6 +271,11 @@ fn jobs(
         for &(protocol, board) in protocols {
             let on: Vec<String> = match board {
                 Board::Empty => vec![String::new()],
+                Board::Food if protocol == "slicing" => foods
+                    .iter()
+                    .filter(|f| !uncuttable.contains(f))
+                    .cloned()
+                    .collect(),
                 Board::Food => foods.to_vec(),
             };
             for food in on {
@@ -514,16 +522,20 @@ fn food_phi(root: &Path, food: &str) -> Result<[f32; 2], CliError> {
     })
 }
 
-/// `--foods all|LIST`, checked against `foods/`.
-fn foods(list: &[String], root: &Path) -> Result<Vec<String>, CliError> {
+/// `--foods all|LIST`, checked against `foods/`, and the foods of the catalog that cannot be cut.
+fn foods(list: &[String], root: &Path) -> Result<(Vec<String>, Vec<String>), CliError> {
     let dir = root.join("foods");
     let mut all = Vec::new();
+    let mut uncuttable = Vec::new();
     let entries = std::fs::read_dir(&dir)
         .map_err(|e| CliError::BadInput(format!("{}: cannot read: {e}", dir.display())))?;
     for e in entries.flatten() {
         let p = e.path();
         if p.extension().is_some_and(|x| x == "ron") {
             let f = FoodFile::from_file(&p).map_err(|e| CliError::BadInput(e.to_string()))?;
+            if !f.cuttable {
+                uncuttable.push(f.name.clone());
+            }
             all.push(f.name);
         }
     }
@@ -531,7 +543,7 @@ fn foods(list: &[String], root: &Path) -> Result<Vec<String>, CliError> {
     if let [one] = list
         && one == "all"
     {
-        return Ok(all);
+        return Ok((all, uncuttable));
     }
     let mut out = Vec::new();
     for f in list {
@@ -547,7 +559,7 @@ fn foods(list: &[String], root: &Path) -> Result<Vec<String>, CliError> {
             out.push(f.clone());
         }
     }
-    Ok(out)
+    Ok((out, uncuttable))
 }
 
 /// `--protocols all|LIST`.

@@ -111,9 +111,9 @@ pub struct Args {
     /// Passes over the data (1 to 10 000); the paper's 50.
     #[arg(long, default_value_t = 50, value_parser = clap::value_parser!(u32).range(1..=10_000))]
     epochs: u32,
-    /// Validate on the rows of these seeds (`A-B` or `N`), new food instances, and train on the
-    /// others.
-    #[arg(long, value_parser = crate::values::seed_range)]
+    /// Validate on the rows of these seeds (`A-B`, or `S` for one), new food instances, and train on
+    /// the others.
+    #[arg(long, value_parser = crate::values::held_out_seeds)]
     validation_seeds: Option<std::ops::RangeInclusive<u64>>,
     /// Otherwise validate on this fraction of the rows, chosen by the seed (0 for none).
     #[arg(long, default_value_t = 0.2, value_parser = crate::values::validation_fraction)]

@@ -210,9 +210,9 @@ fn force_series(rows: &[WindowRow]) -> (f64, [Vec<f64>; 3]) {
 
 /// Times (s) of the force events: changepoints of the force (standardised by its noise) and
 /// gradient onsets of its rises and falls.
-fn force_events(t0: f64, force: &[f64]) -> Vec<f64> {
+fn force_events(t0: f64, force: &[f64]) -> (Vec<f64>, Vec<f64>) {
     if force.len() < 8 {
-        return Vec::new();
+        return (Vec::new(), Vec::new());
     }
     let sigma = noise(force);
     let z: Vec<f64> = force.iter().map(|v| v / sigma).collect();
@@ -245,7 +245,8 @@ fn force_events(t0: f64, force: &[f64]) -> Vec<f64> {
     let baseline = force.iter().copied().fold(f64::INFINITY, f64::min);
     let rising: Vec<f64> = force.iter().map(|v| v - baseline).collect();
     let falling: Vec<f64> = force.iter().map(|v| -v).collect();
-    for signal in [&rising, &falling] {
+    let mut falls = Vec::new();
+    for (signal, falls_too) in [(&rising, false), (&falling, true)] {
         if let Ok(found) = gradient::onsets(
             signal,
             &GradientParams {
@@ -256,13 +257,17 @@ fn force_events(t0: f64, force: &[f64]) -> Vec<f64> {
             // An onset is reported at the end of the fitted window's first steep stretch; the
             // event began about a window earlier.
             let w = (params.window * RATE).round() as usize;
-            events.extend(found.into_iter().map(|i| i.saturating_sub(w / 2)));
+            let at: Vec<usize> = found.into_iter().map(|i| i.saturating_sub(w / 2)).collect();
+            if falls_too {
+                falls.extend(at.iter().map(|&i| t0 + i as f64 / RATE));
+            }
+            events.extend(at);
         }
     }
     let mut times: Vec<f64> = events.into_iter().map(|i| t0 + i as f64 / RATE).collect();
     times.sort_by(f64::total_cmp);
     times.dedup_by(|a, b| (*a - *b).abs() < 0.5 / RATE);
-    times
+    (times, falls)
 }
 
 /// The skill executions of an episode, from its rows.
@@ -286,6 +291,8 @@ fn segments(rows: &[WindowRow]) -> Vec<Segment> {
 /// The events found in the knife's force.
 struct Force {
     events: Vec<f64>,
+    /// The onsets of the knife's upward force falling steeply: a slice coming off.
+    falls: Vec<f64>,
 }
 
 impl Force {
@@ -293,10 +300,10 @@ impl Force {
         let (t0, [fx, _, fz]) = force_series(rows);
         // The contacts push the knife up (onto the board or the food) or back along x (onto the
         // food's free end): the events of both axes.
-        let mut events = force_events(t0, &fz);
-        events.extend(force_events(t0, &fx));
+        let (mut events, falls) = force_events(t0, &fz);
+        events.extend(force_events(t0, &fx).0);
         events.sort_by(f64::total_cmp);
-        Force { events }
+        Force { events, falls }
     }
 
     /// The event nearest `t` within `[t - before, t + after]`.
@@ -371,7 +378,17 @@ fn paper_timeline(rows: &[WindowRow]) -> Timeline {
                 localising = false;
                 if seg.skill == "slice_dmp" && ends_in_contact {
                     // The strike on the board that ends the slice: the force event nearest its end.
+                    // When the slice came off above the board, the knife fell through the air
+                    // from there: the last steep fall of the force before the strike.
                     let strike = force.nearest(seg.end, SEARCH_S, 0.0).unwrap_or(seg.end);
+                    if let Some(off) = force
+                        .falls
+                        .iter()
+                        .copied()
+                        .rfind(|t| *t >= strike - 0.4 && *t < strike - 0.02 && *t > seg.start)
+                    {
+                        pieces.push((off, ContactState::InAir));
+                    }
                     pieces.push((strike, ContactState::HittingBoard));
                     state = ContactState::HittingBoard;
                 }
