@@ -291,7 +291,9 @@ impl SimBackend {
             self.board_contact_since = None;
             if r.embedded {
                 ContactState::SlicingObject
-            } else if r.food_normal > 0.05 || r.side {
+            // The knife's side on the food's end face counts as it does on its top: by the force
+            // it feels. A blade rising through a finished cut grazes the new face with none.
+            } else if r.food_normal > 0.05 {
                 if !r.side && r.food_slip > 0.5 * slip_min && r.pop == 0.0 {
                     ContactState::ScrapingObject
                 } else {
