@@ -228,8 +228,8 @@ fn a_food_that_gives_way_under_the_contact_threshold_is_found_by_its_sustained_r
 fn a_stalled_knife_is_pressed_in_again_before_the_tree_gives_up() {
     // The stone of a peach stops the third cut: the DMP stalls, the tree re-embeds the knife with the
     // press, and the press's verdict ends the run, below the safety limit.
-    // Seed 2: seed 1's stone is small enough for three 10 mm slices.
-    let (report, sim, started) = run_tree("trees/cut.ron", "peach", 2, &[], |_, _, _| {});
+    // Seed 1: seed 2's stone already stops the second cut.
+    let (report, sim, started) = run_tree("trees/cut.ron", "peach", 1, &[], |_, _, _| {});
     let first_press = started
         .iter()
         .position(|p| p.ends_with("press"))
@@ -278,7 +278,7 @@ fn a_run_halted_while_slicing_ends_with_every_arm_holding_without_push() {
     let (report, sim, started) = run_tree_until(
         "trees/cut.ron",
         "cucumber",
-        1,
+        2,
         &[],
         Some(Arc::clone(&flag)),
         |sim, t, _| {

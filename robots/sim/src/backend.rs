@@ -4,12 +4,11 @@ use crate::arm::{ArmSim, ContactForce};
 use crate::audio::{AcousticInput, AudioEngine};
 use crate::cutting::{KnifeGeom, Scene};
 use crate::food::{FoodInstance, FoodLibrary, FoodSpec};
-use crate::rng::Noise;
+use crate::rng::{Noise, Purpose, stream};
 use crate::setup::{Fault, FaultStream, SimError, SimSetup, ToolKind};
 use crate::wrench::WrenchSensor;
 use nalgebra::{Isometry3, Vector3};
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
+use rand::Rng;
 use sous_api::{
     ARM_JOINTS, ArmCommand, ArmState, Backend, BackendError, BackendInfo, ContactState,
     GroundTruth, Observation,
@@ -19,7 +18,9 @@ use std::path::{Path, PathBuf};
 /// How to build a simulator beyond its setup file.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct SimOptions {
-    /// The episode's seed: it fixes the food instance, sensor biases, gains and every noise sample.
+    /// The episode's seed: with the food's name it fixes the food instance, sensor biases, gains,
+    /// the knife's sharpness and every noise sample, each from a stream of its own
+    /// ([`crate::rng::stream`]).
     pub seed: u64,
     /// A food to put on the board instead of the setup file's (`Some("")` is not allowed; use
     /// `empty_board`).
@@ -43,6 +44,22 @@ pub struct FoodState {
     pub crack: Option<(f64, f64)>,
 }
 
+/// What an episode drew besides its food instance: the sensors' and the knife's nuisances (for tests
+/// and evaluation, never for monitors).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Nuisances {
+    /// The knife's sharpness (BSI).
+    pub knife_bsi: f64,
+    /// Per arm: the constant part of the wrench estimate's bias (force N, torque N·m).
+    pub wrench_bias: Vec<[f64; 6]>,
+    /// Per arm: the wrench estimate's unmodelled payload mass (kg).
+    pub payload_error: Vec<f64>,
+    /// Per microphone: the gain offset (dB), drawn with or without the microphones simulated.
+    pub mic_gains_db: Vec<f64>,
+    /// The ego-noise levels of the knife and tong arms.
+    pub ego_levels: [f64; 2],
+}
+
 /// The simulated bimanual cutting setup.
 #[derive(Debug)]
 pub struct SimBackend {
@@ -58,6 +75,8 @@ pub struct SimBackend {
     scene: Scene,
     food_spec: Option<FoodSpec>,
     wrench: Vec<WrenchSensor>,
+    mic_gains_db: Vec<f64>,
+    ego_levels: [f64; 2],
     contact_wrench: Vec<(Vector3<f64>, Vector3<f64>)>,
     audio: Option<AudioEngine>,
     audio_buf: Vec<f32>,
@@ -110,7 +129,6 @@ impl SimBackend {
     ) -> Result<SimBackend, SimError> {
         setup.faults.extend(options.faults.iter().cloned());
         setup.validate(&dir.join("<setup>"))?;
-        let mut rng = ChaCha8Rng::seed_from_u64(options.seed);
         let urdf = resolve(dir, &setup.urdf);
         let model = sous_kinematics::RobotModel::from_urdf_file(&urdf)?;
         let dt = 1.0 / setup.control_rate;
@@ -144,11 +162,15 @@ impl SimBackend {
             Some(n) => Some(library.load(n)?),
             None => None,
         };
+        // Each purpose draws from a stream of its own, keyed by the seed, the food's name and the
+        // purpose: a food file's draws do not shift the sensors', and foods do not share nuisances.
+        let key = food_name.as_deref().unwrap_or("");
+        let rng = |purpose: Purpose| stream(options.seed, key, purpose);
         let food = food_spec
             .as_ref()
-            .map(|s| FoodInstance::draw(s, setup.food_placement.center, &mut rng));
+            .map(|s| FoodInstance::draw(s, setup.food_placement.center, &mut rng(Purpose::Food)));
         let [blo, bhi] = setup.knife.sharpness_bsi;
-        let bsi = blo + (bhi - blo) * rng.random::<f64>();
+        let bsi = blo + (bhi - blo) * rng(Purpose::Knife).random::<f64>();
         let knife = KnifeGeom {
             edge_length: setup.knife.edge_length,
             spine: setup.knife.spine,
@@ -156,9 +178,13 @@ impl SimBackend {
             bsi,
         };
         let scene = Scene::new(setup.board.clone(), food, knife, setup.substeps);
+        let (mut bias_rng, mut noise_rng) = (rng(Purpose::WrenchBias), rng(Purpose::WrenchNoise));
         let mut wrench: Vec<WrenchSensor> = arms
             .iter()
-            .map(|_| WrenchSensor::new(&setup.wrench, dt, &mut rng))
+            .map(|_| {
+                let noise = Noise::from_rng(&mut noise_rng);
+                WrenchSensor::new(&setup.wrench, dt, &mut bias_rng, noise)
+            })
             .collect();
         // The first estimate is there at t = 0, before any step.
         for (w, a) in wrench.iter_mut().zip(&arms) {
@@ -172,16 +198,18 @@ impl SimBackend {
                 &a.q,
             );
         }
+        let mut gain_rng = rng(Purpose::MicGains);
         let gains: Vec<f64> = setup
             .mics
             .iter()
-            .map(|_| setup.gain_spread_db * (2.0 * rng.random::<f64>() - 1.0))
+            .map(|_| setup.gain_spread_db * (2.0 * gain_rng.random::<f64>() - 1.0))
             .collect();
+        let mut ego_rng = rng(Purpose::EgoNoise);
         let ego = [
-            0.7 + 0.6 * rng.random::<f64>(),
-            0.7 + 0.6 * rng.random::<f64>(),
+            0.7 + 0.6 * ego_rng.random::<f64>(),
+            0.7 + 0.6 * ego_rng.random::<f64>(),
         ];
-        let audio_rng = Noise::from_rng(&mut rng);
+        let audio_rng = Noise::from_rng(&mut rng(Purpose::AudioNoise));
         let audio = if options.no_audio || setup.mics.is_empty() {
             None
         } else {
@@ -204,6 +232,8 @@ impl SimBackend {
             scene,
             food_spec,
             wrench,
+            mic_gains_db: gains,
+            ego_levels: ego,
             contact_wrench: vec![(Vector3::zeros(), Vector3::zeros()); n],
             audio,
             audio_buf: Vec::new(),
@@ -232,6 +262,21 @@ impl SimBackend {
     /// The food file of the food on the board.
     pub fn food_spec(&self) -> Option<&FoodSpec> {
         self.food_spec.as_ref()
+    }
+
+    /// What this episode drew besides its food instance (for tests and evaluation).
+    pub fn nuisances(&self) -> Nuisances {
+        Nuisances {
+            knife_bsi: self.scene.knife.bsi,
+            wrench_bias: self.wrench.iter().map(WrenchSensor::bias0).collect(),
+            payload_error: self
+                .wrench
+                .iter()
+                .map(WrenchSensor::payload_error)
+                .collect(),
+            mic_gains_db: self.mic_gains_db.clone(),
+            ego_levels: self.ego_levels,
+        }
     }
 
     /// The food and the cut as they are now (ground truth: for labelling, tests and evaluation).

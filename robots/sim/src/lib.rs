@@ -40,7 +40,7 @@ pub mod scripted;
 pub mod setup;
 pub mod wrench;
 
-pub use backend::{FoodState, SimBackend, SimOptions};
+pub use backend::{FoodState, Nuisances, SimBackend, SimOptions};
 pub use food::{FoodInstance, FoodLibrary, FoodSpec};
 pub use package::SimPackage;
 pub use setup::{Fault, FaultStream, SimError, SimSetup};

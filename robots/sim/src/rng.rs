@@ -1,12 +1,109 @@
-//! The per-sample noise stream: xoshiro256++ from the maintained `rand_xoshiro` crate, seeded from
-//! the episode's ChaCha8 stream, so that a seed fixes every sample on every platform. ChaCha8 draws
-//! the episode (food, bias, gains); each [`Noise`] feeds one sensor's or the microphones' noise
-//! sources at up to 44.1 kHz, where a generator of a few cycles a word keeps the simulator fast
-//! (ChaCha8 here made the whole simulator about 10 % slower). The distributions below are this
-//! module's own math on top of its 64-bit words, so they do not depend on `rand`'s distribution code.
+//! The episode's random streams.
+//!
+//! **Draws** (the food instance, the sensors' biases and gains, the knife's sharpness) come from
+//! ChaCha8 streams, one per [`Purpose`], each keyed by the episode's seed, its food's name and the
+//! purpose's name ([`stream`]): adding a field to a food file or a draw to one purpose changes that
+//! purpose's values only, and two foods on one seed draw independent instances and nuisances.
+//!
+//! **Per-sample noise** is xoshiro256++ from the maintained `rand_xoshiro` crate ([`Noise`]),
+//! seeded from the noise purposes' ChaCha8 streams, so that a seed fixes every sample on every
+//! platform. Each [`Noise`] feeds one sensor's or the microphones' noise sources at up to 44.1 kHz,
+//! where a generator of a few cycles a word keeps the simulator fast (ChaCha8 here made the whole
+//! simulator about 10 % slower). The distributions below are this module's own math on top of its
+//! 64-bit words, so they do not depend on `rand`'s distribution code.
 
 use rand::{Rng, RngCore, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 use rand_xoshiro::Xoshiro256PlusPlus;
+
+/// What an episode draws random numbers for; each purpose has a stream of its own.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Purpose {
+    /// The food instance: size, material numbers, stone, hollow wall and so on.
+    Food,
+    /// The knife's sharpness (BSI).
+    Knife,
+    /// Each arm's wrench-estimate bias (a constant and a Fourier series in q) and payload error, in
+    /// arm order.
+    WrenchBias,
+    /// The microphones' gain offsets, in channel order.
+    MicGains,
+    /// The ego-noise levels of the knife and tong arms.
+    EgoNoise,
+    /// The per-sample noise generators of the wrench estimates, one per arm in arm order.
+    WrenchNoise,
+    /// The per-sample noise generator of the microphones.
+    AudioNoise,
+}
+
+impl Purpose {
+    /// Every purpose.
+    pub const ALL: [Purpose; 7] = [
+        Purpose::Food,
+        Purpose::Knife,
+        Purpose::WrenchBias,
+        Purpose::MicGains,
+        Purpose::EgoNoise,
+        Purpose::WrenchNoise,
+        Purpose::AudioNoise,
+    ];
+
+    /// The name that keys the purpose's stream. Renaming one changes that purpose's draws.
+    pub fn name(self) -> &'static str {
+        match self {
+            Purpose::Food => "food",
+            Purpose::Knife => "knife",
+            Purpose::WrenchBias => "sensors.wrench_bias",
+            Purpose::MicGains => "sensors.mic_gains",
+            Purpose::EgoNoise => "sensors.ego_noise",
+            Purpose::WrenchNoise => "noise.wrench",
+            Purpose::AudioNoise => "noise.audio",
+        }
+    }
+}
+
+/// FNV-1a, 64-bit (Fowler, Noll & Vo: offset basis `0xcbf29ce484222325`, prime `0x100000001b3`).
+pub fn fnv1a64(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+    })
+}
+
+/// SplitMix64's output for the state `x` (Steele, Lea & Flood 2014, with Vigna's constants): the
+/// golden-ratio increment, then the bijective finaliser that spreads every input bit.
+pub fn splitmix64(x: u64) -> u64 {
+    let mut z = x.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+/// The domain word of every key: the bytes of `sous-sim`.
+const DOMAIN: u64 = u64::from_le_bytes(*b"sous-sim");
+
+/// The 32-byte ChaCha8 key of `purpose` in the episode of `seed` with the food called `food` (`""`
+/// for an empty board): four little-endian 64-bit words, `splitmix64(seed)`,
+/// `splitmix64(fnv1a64(food))`, `splitmix64(fnv1a64(purpose name))` and the bytes of `sous-sim`.
+/// Two keys agree only where the seeds agree and the names' hashes do.
+pub fn stream_key(seed: u64, food: &str, purpose: Purpose) -> [u8; 32] {
+    let words = [
+        splitmix64(seed),
+        splitmix64(fnv1a64(food.as_bytes())),
+        splitmix64(fnv1a64(purpose.name().as_bytes())),
+        DOMAIN,
+    ];
+    let mut key = [0u8; 32];
+    for (chunk, w) in key.chunks_exact_mut(8).zip(words) {
+        chunk.copy_from_slice(&w.to_le_bytes());
+    }
+    key
+}
+
+/// The ChaCha8 stream of `purpose` in the episode of `seed` with the food called `food` (`""` for an
+/// empty board), keyed by [`stream_key`].
+pub fn stream(seed: u64, food: &str, purpose: Purpose) -> ChaCha8Rng {
+    ChaCha8Rng::from_seed(stream_key(seed, food, purpose))
+}
 
 /// A seeded noise generator: xoshiro256++ with uniform, normal and exponential draws.
 #[derive(Debug, Clone)]
@@ -66,7 +163,7 @@ impl Noise {
 
 #[cfg(test)]
 mod tests {
-    use super::Noise;
+    use super::{Noise, Purpose, fnv1a64, splitmix64, stream, stream_key};
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
 
@@ -140,5 +237,40 @@ mod tests {
         assert!((sn / c).abs() < 0.01, "normal mean {}", sn / c);
         assert!((sn2 / c - 1.0).abs() < 0.02, "normal variance {}", sn2 / c);
         assert!((se / c - 1.0).abs() < 0.02, "exponential mean {}", se / c);
+    }
+
+    #[test]
+    fn the_key_is_built_from_the_published_hash_and_mixer() {
+        // FNV-1a's published values.
+        assert_eq!(fnv1a64(b""), 0xcbf2_9ce4_8422_2325);
+        assert_eq!(fnv1a64(b"a"), 0xaf63_dc4c_8601_ec8c);
+        assert_eq!(fnv1a64(b"foobar"), 0x8594_4171_f739_67e8);
+        // SplitMix64's first output from the state 0.
+        assert_eq!(splitmix64(0), 0xe220_a839_7b1d_cdaf);
+        let key = stream_key(7, "carrot", Purpose::Knife);
+        let word =
+            |i: usize| u64::from_le_bytes(key[8 * i..8 * i + 8].try_into().expect("8 bytes"));
+        assert_eq!(word(0), splitmix64(7));
+        assert_eq!(word(1), splitmix64(fnv1a64(b"carrot")));
+        assert_eq!(word(2), splitmix64(fnv1a64(b"knife")));
+        assert_eq!(&key[24..], b"sous-sim");
+    }
+
+    #[test]
+    fn every_seed_food_and_purpose_has_its_own_stream() {
+        use rand::Rng;
+        let first = |seed, food, p| stream(seed, food, p).random::<u64>();
+        let mut seen = std::collections::HashSet::new();
+        for seed in [0, 1, 2, u64::MAX] {
+            for food in ["", "carrot", "cucumber", "tomato"] {
+                for p in Purpose::ALL {
+                    assert!(seen.insert(first(seed, food, p)), "{seed} {food} {p:?}");
+                }
+            }
+        }
+        assert_eq!(
+            first(3, "carrot", Purpose::Food),
+            first(3, "carrot", Purpose::Food)
+        );
     }
 }

@@ -33,8 +33,9 @@ pub struct WrenchSensor {
 }
 
 impl WrenchSensor {
-    /// A sensor drawing its bias and payload error from `rng`; `dt` is the control period.
-    pub fn new(cfg: &WrenchSetup, dt: f64, rng: &mut impl Rng) -> WrenchSensor {
+    /// A sensor drawing its bias and payload error from `rng`, its drift and white noise from `noise`;
+    /// `dt` is the control period.
+    pub fn new(cfg: &WrenchSetup, dt: f64, rng: &mut impl Rng, noise: Noise) -> WrenchSensor {
         let wc = 2.0 * std::f64::consts::PI * cfg.cutoff_hz;
         let alpha = 1.0 - (-wc * dt).exp();
         let mut bias0 = Vector6::zeros();
@@ -63,12 +64,22 @@ impl WrenchSensor {
             bias_phase,
             drift: Vector6::zeros(),
             payload_error,
-            rng: Noise::from_rng(rng),
+            rng: noise,
             sample: Wrench::zeros(),
             sample_t: f64::NEG_INFINITY,
             period: 1.0 / cfg.rate,
             next_t: 0.0,
         }
+    }
+
+    /// The constant part of the bias (force N, torque N·m), without its pose-dependent terms.
+    pub fn bias0(&self) -> [f64; 6] {
+        self.bias0.into()
+    }
+
+    /// The unmodelled payload mass (kg).
+    pub fn payload_error(&self) -> f64 {
+        self.payload_error
     }
 
     /// Advances one control period at time `t` (after the step); returns true when a new sample was taken.

@@ -218,7 +218,7 @@ fn events() -> Events {
         }
     });
     // Slicing a carrot (crisp), sawing.
-    let s = sim("carrot", 27, true);
+    let s = sim("carrot", 28, true);
     let mut slicing_take = None;
     let st = s.food_state().expect("food");
     let x = st.food.x_max - 0.03;

@@ -6,7 +6,9 @@ mod common;
 use common::{setup_path, sim};
 use sous_api::{Backend, ContactState, Observation};
 use sous_sim::scripted::{CutPlan, run_plan};
-use sous_sim::{Fault, FaultStream, FoodLibrary, SimBackend, SimError, SimOptions, SimSetup};
+use sous_sim::{
+    Fault, FaultStream, FoodLibrary, Nuisances, SimBackend, SimError, SimOptions, SimSetup,
+};
 use std::path::PathBuf;
 
 fn record(seed: u64, seconds: f64) -> (Vec<u8>, Vec<u8>) {
@@ -427,4 +429,188 @@ fn hostile_setup_values_are_refused_naming_the_field() {
     let setup = SimSetup::from_str(&flange, &setup_file).expect("parses");
     let e = setup.check_robot(&setup_file).expect_err("3 joints");
     assert!(e.to_string().contains("has 3 movable joints"), "{e}");
+}
+
+/// Every nuisance of `a` differs from `b`'s: the knife's sharpness, each arm's wrench bias (all six
+/// axes) and payload error, each microphone's gain and both ego-noise levels.
+fn assert_all_differ(a: &Nuisances, b: &Nuisances, what: &str) {
+    assert_ne!(a.knife_bsi, b.knife_bsi, "{what}: knife sharpness");
+    assert_eq!(a.wrench_bias.len(), 2);
+    for (arm, (x, y)) in a.wrench_bias.iter().zip(&b.wrench_bias).enumerate() {
+        for axis in 0..6 {
+            assert_ne!(
+                x[axis], y[axis],
+                "{what}: arm {arm}'s wrench bias, axis {axis}"
+            );
+        }
+    }
+    for (arm, (x, y)) in a.payload_error.iter().zip(&b.payload_error).enumerate() {
+        assert_ne!(x, y, "{what}: arm {arm}'s payload error");
+    }
+    assert_eq!(a.mic_gains_db.len(), 4);
+    for (ch, (x, y)) in a.mic_gains_db.iter().zip(&b.mic_gains_db).enumerate() {
+        assert_ne!(x, y, "{what}: microphone {ch}'s gain");
+    }
+    for k in 0..2 {
+        assert_ne!(
+            a.ego_levels[k], b.ego_levels[k],
+            "{what}: ego-noise level {k}"
+        );
+    }
+}
+
+/// The nuisances keep the ranges they are drawn from.
+fn assert_in_range(n: &Nuisances, setup: &SimSetup) {
+    let [lo, hi] = setup.knife.sharpness_bsi;
+    assert!((lo..hi).contains(&n.knife_bsi), "{n:?}");
+    let [plo, phi] = setup.wrench.payload_error;
+    assert!(n.payload_error.iter().all(|p| (plo..=phi).contains(p)));
+    for b in &n.wrench_bias {
+        assert!(
+            b[..3]
+                .iter()
+                .all(|v| v.abs() <= 0.7 * setup.wrench.bias_force)
+        );
+        assert!(
+            b[3..]
+                .iter()
+                .all(|v| v.abs() <= 0.7 * setup.wrench.bias_torque)
+        );
+    }
+    let spread = setup.gain_spread_db;
+    assert!(n.mic_gains_db.iter().all(|g| g.abs() <= spread));
+    assert!(n.ego_levels.iter().all(|l| (0.7..1.3).contains(l)));
+}
+
+/// Foods whose files have the same fields (so the same number of draws) do not share the seed's
+/// sensor biases, gains, ego-noise levels or knife sharpness.
+#[test]
+fn two_foods_on_one_seed_draw_their_own_nuisances() {
+    for seed in [1, 2, 3] {
+        for (a, b) in [
+            ("carrot", "cucumber"),
+            ("tomato", "tomato_old"),
+            ("lemon", "orange"),
+            ("carrot", "watermelon"),
+        ] {
+            let (sa, sb) = (sim(a, seed, false), sim(b, seed, false));
+            let (na, nb) = (sa.nuisances(), sb.nuisances());
+            assert_in_range(&na, sa.setup());
+            assert_in_range(&nb, sb.setup());
+            assert_all_differ(&na, &nb, &format!("{a} and {b} on seed {seed}"));
+        }
+    }
+}
+
+/// One food on two seeds: other nuisances and another instance.
+#[test]
+fn one_food_on_two_seeds_draws_other_nuisances() {
+    for food in ["carrot", "tomato", "bread"] {
+        let (a, b) = (sim(food, 1, false), sim(food, 2, false));
+        assert_all_differ(
+            &a.nuisances(),
+            &b.nuisances(),
+            &format!("{food} on 1 and 2"),
+        );
+        let (fa, fb) = (a.food_state().expect("food"), b.food_state().expect("food"));
+        assert!(fa.food.length != fb.food.length && fa.food.e_star != fb.food.e_star);
+    }
+}
+
+/// The bytes of every field of an observation that a seed fixes.
+fn observation_bytes(obs: &Observation, out: &mut Vec<u8>) {
+    out.extend_from_slice(&obs.t.to_le_bytes());
+    for a in &obs.arms {
+        let p = a.pose.translation.vector;
+        let r = a.pose.rotation.coords;
+        for v in a
+            .wrench
+            .to_vector()
+            .iter()
+            .chain(&[a.wrench_t, p.x, p.y, p.z, r.x, r.y, r.z, r.w])
+        {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+    }
+    for v in &obs.audio.samples {
+        out.extend_from_slice(&v.to_le_bytes());
+    }
+}
+
+/// One (seed, food) gives the same nuisances, the same instance and the same observations, cycle by
+/// cycle, in two simulators.
+#[test]
+fn one_seed_and_food_repeat_nuisances_and_observations() {
+    let run = |food: &str, seed| {
+        let mut s = sim(food, seed, true);
+        let (nuisances, instance) = (s.nuisances(), s.food_state().expect("food"));
+        let mut cycles: Vec<Vec<u8>> = Vec::new();
+        run_plan(&mut s, CutPlan::default(), 0.4, |_, obs| {
+            let mut bytes = Vec::new();
+            observation_bytes(obs, &mut bytes);
+            cycles.push(bytes);
+        })
+        .expect("steps");
+        (nuisances, instance, cycles)
+    };
+    for (food, seed) in [("carrot", 5), ("lemon", 6)] {
+        let (n1, f1, c1) = run(food, seed);
+        let (n2, f2, c2) = run(food, seed);
+        assert_eq!(n1, n2, "{food} on {seed}: nuisances");
+        assert_eq!(f1, f2, "{food} on {seed}: instance");
+        assert!(c1.len() >= 300, "{} cycles", c1.len());
+        assert_eq!(c1.len(), c2.len());
+        for (i, (x, y)) in c1.iter().zip(&c2).enumerate() {
+            assert!(x == y, "{food} on {seed}: cycle {i} differs");
+        }
+        // ...and another seed's observations differ from the first cycles on (the wrench bias).
+        let (_, _, c3) = run(food, seed + 1);
+        assert!(
+            c1[1] != c3[1],
+            "{food}: seeds {seed} and {} agree",
+            seed + 1
+        );
+    }
+}
+
+/// A draw added to one food file changes that food's instance and nothing else the seed fixes.
+#[test]
+fn a_food_files_draws_do_not_shift_the_nuisances() {
+    let text = std::fs::read_to_string(setup_path()).expect("setup");
+    let foods = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../foods");
+    let carrot = std::fs::read_to_string(foods.join("carrot.ron")).expect("carrot");
+    let extra = carrot.replacen(
+        "toughness: (300, 200, 400),",
+        "toughness: (300, 200, 400),\n        rind_toughness: Some((300, 200, 400)),",
+        1,
+    );
+    assert_ne!(extra, carrot);
+    let dir = std::env::temp_dir().join(format!("sous-sim-extra-draw-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("scratch");
+    std::fs::write(dir.join("carrot.ron"), extra).expect("write");
+    let mut setup = SimSetup::from_str(&text, &setup_path()).expect("the shipped setup");
+    setup.foods_dir = dir.to_string_lossy().into_owned();
+    let setup_dir = setup_path().parent().expect("folder").to_path_buf();
+    for seed in [1, 2] {
+        let options = SimOptions {
+            seed,
+            food: Some("carrot".into()),
+            no_audio: true,
+            ..Default::default()
+        };
+        let changed = SimBackend::new(setup.clone(), &setup_dir, &options).expect("builds");
+        let shipped = sim("carrot", seed, false);
+        assert_eq!(changed.nuisances(), shipped.nuisances(), "seed {seed}");
+        let (a, b) = (
+            changed.food_state().expect("food").food,
+            shipped.food_state().expect("food").food,
+        );
+        // The same first draws; the added one shifts the later ones (friction comes after it).
+        assert_eq!(
+            (a.density, a.e_star, a.toughness),
+            (b.density, b.e_star, b.toughness)
+        );
+        assert_ne!(a.friction, b.friction, "seed {seed}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
 }
