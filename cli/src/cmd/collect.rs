@@ -405,6 +405,7 @@ fn episode(
     let t0 = executor.backend().now();
     let mut skill: Option<(usize, f64)> = None;
     let mut windows_error = None;
+    let mut fed_t = f64::NEG_INFINITY;
     loop {
         let status = executor.step();
         // The knife's skill: the first started of those running on its arm (a watchdog started
@@ -429,7 +430,11 @@ fn episode(
                 .map(|l| (l, executor.backend().now() - t0));
         }
         let obs = executor.observation();
-        if let Some(arm) = obs.arms.get(knife) {
+        // A run that ends before observing leaves the last observation in place: its audio was fed
+        // already.
+        let fresh = obs.t > fed_t;
+        fed_t = fed_t.max(obs.t);
+        if fresh && let Some(arm) = obs.arms.get(knife) {
             let w = &arm.wrench;
             let name = skill
                 .map(|(leaf, _)| leaf_name(&paths[leaf]))

@@ -105,6 +105,9 @@ pub struct Args {
     /// `mfcc+forces`, `chroma`, `mel`, `contrast`, `tonnetz`, `mic0`…`mic3`).
     #[arg(long, default_value = "mfcc+forces")]
     features: String,
+    /// The food catalog whose novel foods (`novel: true`) FoodNet and the regression never train on.
+    #[arg(long, value_name = "DIR", default_value = "foods")]
+    catalog: PathBuf,
     /// Train on the simulator's truth instead of the `label` column (which `sous label` fills).
     #[arg(long)]
     truth: bool,
@@ -187,7 +190,10 @@ pub fn run(args: Args) -> CliResult {
     })?;
     let columns = subset.indices();
     let files = dataset_files(&args.data).map_err(|e| CliError::BadInput(e.to_string()))?;
-    let novel = novel_foods(Path::new("foods"))?;
+    let novel = match args.net {
+        Net::Foodnet | Net::Regression => novel_foods(&args.catalog)?,
+        _ => Vec::new(),
+    };
     let outputs: Vec<String> = match args.net.events() {
         Some(events) => events.iter().map(|c| c.name().to_string()).collect(),
         None if args.net == Net::Regression => vec!["phi_x_cm".into(), "phi_z_cm".into()],
@@ -521,9 +527,12 @@ fn print_report(r: &Report) {
 /// The foods the catalog marks novel (never trained on: the paper's peach, pear and jalapeño).
 fn novel_foods(dir: &Path) -> Result<Vec<String>, CliError> {
     let mut out = Vec::new();
-    let Ok(entries) = std::fs::read_dir(dir) else {
-        return Ok(out);
-    };
+    let entries = std::fs::read_dir(dir).map_err(|e| {
+        CliError::BadInput(format!(
+            "--catalog {}: cannot read the food catalog: {e}",
+            dir.display()
+        ))
+    })?;
     for e in entries.flatten() {
         let p = e.path();
         if p.extension().is_some_and(|x| x == "ron") {
