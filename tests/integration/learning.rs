@@ -226,3 +226,34 @@ fn collect_label_and_train_refuse_bad_input_with_exit_2() {
         "{o:?}"
     );
 }
+
+#[test]
+fn the_shipped_models_load_and_name_the_classes_the_trees_post() {
+    let models = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models");
+    for (name, outputs) in [
+        ("slicenet", 6),
+        ("hitting", 3),
+        ("slicing", 5),
+        ("foodnet", 25),
+        ("regression", 2),
+    ] {
+        let model = sous_learned::Model::load(&models.join(format!("{name}.onnx")))
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
+        model.expect_inputs(220).unwrap();
+        let meta = model.metadata();
+        assert!(meta["sous.feature_set"].contains("mfcc+forces"), "{name}");
+        assert!(
+            meta["sous.command"].starts_with(&format!("sous train {name} ")),
+            "{name}"
+        );
+        let rows = sous_learned::Matrix::zeros(2, 220);
+        let out = model.predict(&rows).unwrap();
+        assert_eq!(out.cols(), outputs, "{name}");
+    }
+    let events = sous_learned::Model::load(&models.join("slicenet.onnx")).unwrap();
+    let names: Vec<&str> = sous_api::ContactState::ALL
+        .iter()
+        .map(|c| c.name())
+        .collect();
+    events.expect_classes(&names).unwrap();
+}
