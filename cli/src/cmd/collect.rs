@@ -16,7 +16,7 @@ use sous_dataset::{CycleData, EpisodeInfo, Windower, Windowing};
 use sous_food::FoodFile;
 use sous_framework::build::{build_tree, project_root};
 use sous_framework::engine::TransitionKind;
-use sous_framework::executor::{Executor, RunOptions, RunStatus};
+use sous_framework::executor::{Executor, RunOptions};
 use sous_framework::recorder::Recorder;
 use sous_framework::{LoadOptions, load_tree};
 use sous_sim::{SimBackend, SimOptions};
@@ -464,19 +464,7 @@ fn episode(
     if let Some(e) = windows_error {
         return Err(CliError::Failed(format!("{name}: {e}")));
     }
-    let failure = (report.status != RunStatus::Success).then(|| {
-        report
-            .errors
-            .first()
-            .map(|(leaf, e)| format!("{leaf}: {e}"))
-            .or_else(|| {
-                report
-                    .safety_stops
-                    .first()
-                    .map(|s| format!("safety stop at {:.2} s: {}", s.t, s.reason))
-            })
-            .unwrap_or_else(|| format!("{:?}", report.status))
-    });
+    let failure = report.failure();
     let mut rows = windower.finish();
     label_episode(&mut rows, args.labels);
     let file = format!("dataset/{stem}.parquet");
@@ -530,21 +518,13 @@ fn food_phi(root: &Path, food: &str) -> Result<[f32; 2], CliError> {
 /// `--foods all|LIST`, checked against `foods/`, and the foods of the catalog that cannot be cut.
 fn foods(list: &[String], root: &Path) -> Result<(Vec<String>, Vec<String>), CliError> {
     let dir = root.join("foods");
-    let mut all = Vec::new();
-    let mut uncuttable = Vec::new();
-    let entries = std::fs::read_dir(&dir)
-        .map_err(|e| CliError::BadInput(format!("{}: cannot read: {e}", dir.display())))?;
-    for e in entries.flatten() {
-        let p = e.path();
-        if p.extension().is_some_and(|x| x == "ron") {
-            let f = FoodFile::from_file(&p).map_err(|e| CliError::BadInput(e.to_string()))?;
-            if !f.cuttable {
-                uncuttable.push(f.name.clone());
-            }
-            all.push(f.name);
-        }
-    }
-    all.sort();
+    let catalog = crate::cmd::common::food_catalog(&dir)?;
+    let all: Vec<String> = catalog.iter().map(|f| f.name.clone()).collect();
+    let uncuttable: Vec<String> = catalog
+        .iter()
+        .filter(|f| !f.cuttable)
+        .map(|f| f.name.clone())
+        .collect();
     if let [one] = list
         && one == "all"
     {

@@ -163,3 +163,22 @@ fn check_thickness(t: f64, tree: &LoadedTree, root: &std::path::Path) -> Result<
     }
     Ok(())
 }
+
+/// Every food file of a catalog folder (`foods/`), sorted by name; a file that does not read is
+/// refused, naming it.
+pub fn food_catalog(dir: &std::path::Path) -> Result<Vec<sous_food::FoodFile>, CliError> {
+    let entries = std::fs::read_dir(dir)
+        .map_err(|e| CliError::BadInput(format!("{}: cannot read: {e}", dir.display())))?;
+    let mut out = Vec::new();
+    for e in entries.flatten() {
+        let p = e.path();
+        if p.extension().is_some_and(|x| x == "ron") {
+            out.push(
+                sous_food::FoodFile::from_file(&p)
+                    .map_err(|e| CliError::BadInput(e.to_string()))?,
+            );
+        }
+    }
+    out.sort_by(|a, b| a.name.cmp(&b.name));
+    Ok(out)
+}

@@ -22,7 +22,6 @@ use sous_dataset::WindowRow;
 use sous_dataset::store::{dataset_files, read_windows};
 use sous_features::Subset;
 use sous_features::layout::feature_name;
-use sous_food::FoodFile;
 use sous_learned::onnx::{FeatureSet, ModelInfo};
 use sous_learned::{Dataset, EarlyStopping, Matrix, Targets, TrainConfig, train};
 use std::collections::BTreeMap;
@@ -526,23 +525,13 @@ fn print_report(r: &Report) {
 
 /// The foods the catalog marks novel (never trained on: the paper's peach, pear and jalapeño).
 fn novel_foods(dir: &Path) -> Result<Vec<String>, CliError> {
-    let mut out = Vec::new();
-    let entries = std::fs::read_dir(dir).map_err(|e| {
-        CliError::BadInput(format!(
-            "--catalog {}: cannot read the food catalog: {e}",
-            dir.display()
-        ))
-    })?;
-    for e in entries.flatten() {
-        let p = e.path();
-        if p.extension().is_some_and(|x| x == "ron") {
-            let f = FoodFile::from_file(&p).map_err(|e| CliError::BadInput(e.to_string()))?;
-            if f.novel {
-                out.push(f.name);
-            }
-        }
-    }
-    Ok(out)
+    let catalog = crate::cmd::common::food_catalog(dir)
+        .map_err(|e| CliError::BadInput(format!("--catalog: {e}")))?;
+    Ok(catalog
+        .into_iter()
+        .filter(|f| f.novel)
+        .map(|f| f.name)
+        .collect())
 }
 
 /// FoodNet's classes: the foods of the food-hit episodes, novel ones left out, sorted.

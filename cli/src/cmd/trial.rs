@@ -203,19 +203,7 @@ pub fn run(spec: &TrialSpec<'_>) -> Result<Trial, CliError> {
         previous = slice.t;
     }
     let succeeded = report.status == RunStatus::Success;
-    let failure = (!succeeded).then(|| {
-        report
-            .errors
-            .first()
-            .map(|(leaf, e)| format!("{leaf}: {e}"))
-            .or_else(|| {
-                report
-                    .safety_stops
-                    .first()
-                    .map(|s| format!("safety stop at {:.2} s: {}", s.t, s.reason))
-            })
-            .unwrap_or_else(|| format!("{:?}", report.status))
-    });
+    let failure = report.failure();
     Ok(Trial {
         episode: sous_tune::Episode {
             succeeded,

@@ -504,23 +504,11 @@ fn foods(args: &Args, root: &Path) -> Result<Vec<String>, CliError> {
     let dir = root.join("foods");
     let named: Vec<String> = match (&args.food, &args.foods[..]) {
         (Some(f), _) => vec![f.clone()],
-        (None, [all]) if all == "all" => {
-            let mut all = Vec::new();
-            let entries = std::fs::read_dir(&dir)
-                .map_err(|e| CliError::BadInput(format!("{}: cannot read: {e}", dir.display())))?;
-            for e in entries.flatten() {
-                let p = e.path();
-                if p.extension().is_some_and(|x| x == "ron") {
-                    let f =
-                        FoodFile::from_file(&p).map_err(|e| CliError::BadInput(e.to_string()))?;
-                    if f.cuttable {
-                        all.push(f.name);
-                    }
-                }
-            }
-            all.sort();
-            all
-        }
+        (None, [all]) if all == "all" => crate::cmd::common::food_catalog(&dir)?
+            .into_iter()
+            .filter(|f| f.cuttable)
+            .map(|f| f.name)
+            .collect(),
         (None, []) => {
             return Err(CliError::BadInput(
                 "which food? --food F, or --foods all|A,B,…".into(),

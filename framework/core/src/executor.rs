@@ -150,6 +150,24 @@ pub struct RunReport {
     pub ground_truth: Option<GroundTruth>,
 }
 
+impl RunReport {
+    /// Why the run did not succeed, in one line: the first leaf error, else the first safety stop,
+    /// else its status; `None` when it succeeded.
+    pub fn failure(&self) -> Option<String> {
+        (self.status != RunStatus::Success).then(|| {
+            self.errors
+                .first()
+                .map(|(leaf, e)| format!("{leaf}: {e}"))
+                .or_else(|| {
+                    self.safety_stops
+                        .first()
+                        .map(|s| format!("safety stop at {:.2} s: {}", s.t, s.reason))
+                })
+                .unwrap_or_else(|| format!("{:?}", self.status))
+        })
+    }
+}
+
 /// A callback told of every leaf transition, event and safety stop.
 pub type Observer<'o> = Box<dyn FnMut(&Progress<'_>) + 'o>;
 
