@@ -2,24 +2,23 @@
 //! implies, and each boundary where the knife comes into or out of contact is moved from the
 //! moment the skill switched (when the robot *noticed*) onto the event in the force, found by online
 //! Bayesian changepoint detection and force-gradient thresholding. Nothing here reads the
-//! simulator's truth: it is the procedure a user runs on a robot's recordings. [`agreement`] then
+//! simulator's truth: it is the procedure a user runs on a robot's recordings. [`Agreement`] then
 //! compares the result with the truth where there is one.
 //!
 //! # The skill context
 //!
 //! | protocol | skill | class |
 //! |---|---|---|
-//! | any | `move_until_contact` down onto the board (board protocols, the localisation's first move) | in air, then hitting the board at the contact |
-//! | food protocols | `move_until_contact` (down onto the food, or along x onto its free end) | in air, then hitting the food |
-//! | board protocols | `hold` after a contact, a scrape's `move_to` pressing onto the board | hitting the board |
-//! | food protocols | `hold` after a contact, a scrape's `move_to` pressing onto the food | hitting the food |
-//! | scrapes | `move_relative` in contact | scraping the board / the food |
-//! | slicing | `slice_dmp`, `press` | slicing the food, then hitting the board from the strike that ends the slice |
-//! | any | `lift`, `move_to` out of contact, `slice_dmp` in the air, everything else | in air |
+//! | board protocols, and a food protocol's first `move_until_contact` (the localisation, down onto the board) | `move_until_contact` | in air, then hitting the board from the force event nearest the contact |
+//! | food protocols | the other `move_until_contact`s (along x onto the free end, down onto the food) | in air, then hitting the food from the event |
+//! | hits and scrapes | `hold`, and the first `move_to` after the protocol's own contact (resting or pressing on the surface) | the contact's class |
+//! | scrapes | the `move_to`s after it (sliding with the target below the surface) | scraping the board / the food |
+//! | slicing | `slice_dmp`, `press` | slicing the food; from the last steep fall of the force before the strike, in the air; from the strike that ends the slice, hitting the board |
+//! | any | a `lift`, any other `move_to` after a contact (the localisation's back-off, the move up after a slice) | the contact's class until the force event after it starts, then in air |
+//! | any | everything else (`slice_dmp` in the air, waiting for the tongs) | in air |
 //!
-//! A skill that starts in contact (a `lift` after a hit) keeps the contact's class until the force
-//! says the knife came off; a `move_until_contact` that ends in contact switches at the force's
-//! onset. Each window's label is the class that covers most of it, as the truth's is.
+//! A `move_until_contact` that ends with no next skill found nothing. Each window's label is the
+//! class that covers most of it, as the truth's is.
 
 use crate::window::WindowRow;
 use sous_api::ContactState;
