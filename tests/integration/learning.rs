@@ -191,6 +191,7 @@ fn collect_label_and_train_refuse_bad_input_with_exit_2() {
         vec!["collect", "--protocols", "juggling", "--out", p(&out)],
         vec!["collect", "--seeds", "5-3", "--out", p(&out)],
         vec!["collect", "--hop", "0", "--out", p(&out)],
+        vec!["collect", "--hop", "0.2", "--out", p(&out)],
         vec!["collect", "--merge", p(&dir), "--out", p(&out)],
         vec!["label", p(&dir)],
         vec!["train", "slicenet", "--data", p(&dir), "--out", p(&out)],

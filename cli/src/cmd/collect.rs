@@ -151,6 +151,12 @@ pub fn run(args: Args) -> CliResult {
     if !args.merge.is_empty() {
         return merge(&args);
     }
+    if args.hop > args.window {
+        return Err(CliError::BadInput(format!(
+            "--hop {} is longer than --window {}: windows would leave gaps",
+            args.hop, args.window
+        )));
+    }
     let root = project_root(&Arc::from(args.robot.as_path()));
     let (foods, uncuttable) = foods(&args.foods, &root)?;
     let protocols = protocols(&args.protocols)?;
