@@ -193,6 +193,8 @@ fn collect_label_and_train_refuse_bad_input_with_exit_2() {
         vec!["collect", "--hop", "0", "--out", p(&out)],
         vec!["collect", "--hop", "0.2", "--out", p(&out)],
         vec!["collect", "--merge", p(&dir), "--out", p(&out)],
+        // A device is refused by the capped reader, not read for ever.
+        vec!["collect", "--merge", "/dev/zero", "--out", p(&out)],
         vec!["label", p(&dir)],
         vec!["train", "slicenet", "--data", p(&dir), "--out", p(&out)],
     ] {

@@ -676,7 +676,8 @@ fn merge(args: &Args) -> CliResult {
     }
     let mut parts = Vec::new();
     for f in &files {
-        let text = std::fs::read_to_string(f)
+        // Capped: a summary is a few hundred kB; a device or a huge file is refused, not read.
+        let text = sous_api::input::read_text(f)
             .map_err(|e| CliError::BadInput(format!("{}: cannot read: {e}", f.display())))?;
         let s: CollectSummary = serde_json::from_str(&text).map_err(|e| {
             CliError::BadInput(format!("{}: not a collect summary: {e}", f.display()))

@@ -266,11 +266,12 @@ pub fn run(args: Args) -> CliResult {
             args.net.name()
         )));
     }
-    let x = Matrix::new(n, columns.len(), rows.x.clone())
+    let x = Matrix::new(n, columns.len(), std::mem::take(&mut rows.x))
         .map_err(|e| CliError::Failed(e.to_string()))?;
     let targets = if args.net == Net::Regression {
         Targets::Values(
-            Matrix::new(n, 2, rows.values.clone()).map_err(|e| CliError::Failed(e.to_string()))?,
+            Matrix::new(n, 2, std::mem::take(&mut rows.values))
+                .map_err(|e| CliError::Failed(e.to_string()))?,
         )
     } else {
         Targets::Classes {
@@ -395,20 +396,9 @@ fn split(
                 range.end()
             )));
         }
-        let part = |idx: &[usize]| -> Result<Dataset, CliError> {
-            let x = all.features().select_rows(idx);
-            let y = match all.targets() {
-                Targets::Classes { labels, classes } => Targets::Classes {
-                    labels: idx.iter().map(|&i| labels[i]).collect(),
-                    classes: *classes,
-                },
-                Targets::Values(v) => Targets::Values(v.select_rows(idx)),
-            };
-            Dataset::new(x, y).map_err(|e| CliError::BadInput(e.to_string()))
-        };
         return Ok((
-            part(&train)?,
-            Some(part(&val)?),
+            all.select_rows(&train),
+            Some(all.select_rows(&val)),
             format!("seeds {}-{} held out", range.start(), range.end()),
         ));
     }

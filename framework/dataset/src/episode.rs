@@ -207,9 +207,8 @@ impl Windower {
             ..
         } = self;
         let mut pending: Vec<(u64, Vec<f32>, [f32; MICS])> = Vec::new();
-        // The audio is pushed in pieces that end where a window ends, so that each window's
-        // loudness is taken over exactly its own samples.
-        let mut piece: Vec<f64> = Vec::new();
+        // The audio is pushed a frame at a time, so that the loudness rings hold exactly the
+        // samples of the window that frame completes.
         for frame in self.scratch.chunks_exact(channels) {
             for (ring, &v) in rings.iter_mut().zip(frame) {
                 ring.push_back(v as f32);
@@ -217,9 +216,7 @@ impl Windower {
                     ring.pop_front();
                 }
             }
-            piece.clear();
-            piece.extend_from_slice(frame);
-            extractor.push_audio(&piece, |w| {
+            extractor.push_audio(frame, |w| {
                 let mut rms = [0.0f32; MICS];
                 for (r, ring) in rms.iter_mut().zip(rings.iter()) {
                     let sum: f64 = ring.iter().map(|&v| f64::from(v) * f64::from(v)).sum();

@@ -383,11 +383,16 @@ impl Dataset {
         let mut order: Vec<usize> = (0..n).collect();
         shuffle(&mut order, &mut Xoshiro256PlusPlus::seed_from_u64(seed));
         let (train, valid) = order.split_at(n - val);
-        let part = |rows: &[usize]| Dataset {
+        Ok((self.select_rows(train), self.select_rows(valid)))
+    }
+
+    /// The rows `rows` (indices below [`Dataset::len`], in that order), features and targets
+    /// together: a validation set chosen by the caller (held-out seeds, say).
+    pub fn select_rows(&self, rows: &[usize]) -> Dataset {
+        Dataset {
             x: self.x.select_rows(rows),
             y: self.y.select(rows),
-        };
-        Ok((part(train), part(valid)))
+        }
     }
 
     /// A fingerprint of the data for `sous.training_data_hash`: 64-bit FNV-1a over the shape and
