@@ -7,9 +7,11 @@ network's figure, the simulator made that figure easy, and it is not a result.
 
 Rows are chosen as `sous train` chooses them (SliceNet: every labelled window, in-air windows thinned
 to at most 200 per episode; FoodNet: the food hits' windows labelled hitting_object, novel foods left
-out), trained on the other seeds and scored on the validation seeds by weighted F1. A third task
-checks for a leak: FoodNet's classes from the food hits' windows labelled in_air, where the knife
-touches nothing — above chance, the food is heard where it should not be.
+out), trained on the other seeds and scored on the validation seeds by weighted F1. FoodNet is also
+scored as the paper scored it, on a random 20 % of its windows, whose instances it trained on: the
+gap to the held-out seeds is what remembering an instance is worth. A last task checks for a leak:
+FoodNet's classes from the food hits' windows labelled in_air, where the knife touches nothing —
+above chance, the food is heard where it should not be.
 
 Needs pandas, pyarrow, numpy and scikit-learn; not part of cargo test.
 """
@@ -24,7 +26,7 @@ import sys
 import numpy as np
 import pandas as pd
 from sklearn.linear_model import LogisticRegression
-from sklearn.metrics import f1_score
+from sklearn.metrics import f1_score, recall_score
 from sklearn.neighbors import NearestCentroid
 from sklearn.preprocessing import StandardScaler
 
@@ -76,7 +78,19 @@ def score(train, valid, cols, target):
         ("logistic_regression", LogisticRegression(max_iter=300)),
     ]:
         model.fit(xt, yt)
-        out[name] = float(f1_score(yv, model.predict(xv), average="weighted"))
+        predicted = model.predict(xv)
+        out[name] = float(f1_score(yv, predicted, average="weighted"))
+        classes = sorted(set(yv))
+        recall = recall_score(yv, predicted, labels=classes, average=None, zero_division=0)
+        out[name + "_recall"] = {c: float(r) for c, r in zip(classes, recall)}
+        # Each class's most frequent predictions, for the confusions a report names.
+        out[name + "_confused_with"] = {
+            c: {
+                str(k): int(v)
+                for k, v in pd.Series(predicted[yv == c]).value_counts().head(3).items()
+            }
+            for c in classes
+        }
     return out
 
 
@@ -100,6 +114,11 @@ def main():
     hits = df[(df.protocol == "food_hits") & ~df.food.isin(NOVEL)]
     touch = hits[hits.label == "hitting_object"]
     results["foodnet"] = score(touch[~held[touch.index]], touch[held[touch.index]], cols, "food")
+    # The paper's protocol: a random 20 % of the same windows, so that the validation windows come
+    # from the instances (and the sensor nuisances) the model trained on.
+    shuffled = touch.sample(frac=1.0, random_state=0)
+    cut = int(0.8 * len(shuffled))
+    results["foodnet_random_split"] = score(shuffled[:cut], shuffled[cut:], cols, "food")
     air = hits[hits.label == "in_air"]
     results["foodnet_from_in_air_windows"] = score(
         air[~held[air.index]], air[held[air.index]], cols, "food"
@@ -109,6 +128,11 @@ def main():
             f"{task:30s} {r['classes']:3d} classes  train {r['train_rows']:7d}  valid {r['validation_rows']:7d}"
             f"  nearest centroid F1 {r['nearest_centroid']:.3f}  logistic regression F1 {r['logistic_regression']:.3f}"
         )
+    print("foodnet, logistic regression: each food's most frequent predictions on the validation seeds")
+    for food, top in results["foodnet"]["logistic_regression_confused_with"].items():
+        print(f"  {food:18s} " + ", ".join(f"{k} {v}" for k, v in top.items()))
+    recall = results["slicenet"]["logistic_regression_recall"]
+    print("slicenet, logistic regression's recall per class: " + ", ".join(f"{c} {v:.3f}" for c, v in recall.items()))
     if a.json:
         with open(a.json, "w") as f:
             json.dump({"features": a.features, "validation_seeds": [lo, hi], **results}, f, indent=2)

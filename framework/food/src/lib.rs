@@ -54,9 +54,43 @@ pub enum FoodError {
     },
 }
 
-/// A value with the range an episode draws it from: `(default, min, max)`.
+/// A value with the range an episode draws it from: `(default, min, max)`, or a single number for a
+/// value that does not vary.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(from = "RangeText")]
 pub struct Range(pub f64, pub f64, pub f64);
+
+/// The two ways a food file writes a [`Range`].
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum RangeText {
+    Fixed(f64),
+    Drawn(f64, f64, f64),
+}
+
+impl From<RangeText> for Range {
+    fn from(t: RangeText) -> Range {
+        match t {
+            RangeText::Fixed(v) => Range::fixed(v),
+            RangeText::Drawn(d, lo, hi) => Range(d, lo, hi),
+        }
+    }
+}
+
+/// How a food breaks under the edge, which sets the sound of its fracture
+/// (`reference/cutting-physics.md` §3.3).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Fracture {
+    /// Brittle cells that snap one by one (apple, carrot, cucumber): short broadband clicks.
+    Crisp,
+    /// Fibres and strings that give way in runs (celery, broccoli stalk, mango): clusters of longer,
+    /// lower bursts.
+    Fibrous,
+    /// Layers that break one after another (onion, bread crust): crisp clicks in clusters.
+    Layered,
+    /// Soft tissue that tears quietly (tofu, tomato flesh, banana): a few dull, low bursts.
+    Soft,
+}
 
 impl Range {
     /// A fixed value.
@@ -120,7 +154,7 @@ pub struct Material {
     /// Young's modulus of the flesh (MPa).
     pub youngs_mpa: Range,
     /// Poisson's ratio.
-    pub poisson: f64,
+    pub poisson: Range,
     /// Flesh fracture toughness R (J/m²).
     pub toughness: Range,
     /// Skin or rind toughness R_s (J/m²), which sets the initiation force.
@@ -135,11 +169,20 @@ pub struct Material {
     /// Knife-on-skin friction coefficient.
     pub skin_friction: Range,
     /// Crispness 0–1 (fracture acoustic emission rate).
-    pub crispness: f64,
-    /// Loss factor η (contact damping, path attenuation).
-    pub loss_factor: f64,
+    pub crispness: Range,
+    /// Loss factor η (contact damping, path attenuation, the damping of the food's body modes).
+    pub loss_factor: Range,
     /// Roughness gain of the skin under a scraping knife.
-    pub skin_roughness: f64,
+    pub skin_roughness: Range,
+    /// How the food breaks, which sets its fracture sound; `Crisp` from crispness 0.5 up, `Soft`
+    /// below, when `None`.
+    #[serde(default)]
+    pub fracture: Option<Fracture>,
+    /// Correlation length of the skin's surface profile (µm): a waxy skin is smooth down to a few
+    /// micrometres, so scraping it hisses; fuzz or a rough peel is coarse, so it rumbles. 5 µm when
+    /// `None`.
+    #[serde(default)]
+    pub texture_um: Option<Range>,
     /// Membrane tension of a taut skin (N/m), 0 when none.
     #[serde(default)]
     pub membrane_tension: f64,
@@ -298,6 +341,15 @@ impl FoodFile {
             ),
             ("material.friction", m.friction, FRICTION, ""),
             ("material.skin_friction", m.skin_friction, FRICTION, ""),
+            ("material.poisson", m.poisson, POISSON, ""),
+            ("material.crispness", m.crispness, CRISPNESS, ""),
+            ("material.loss_factor", m.loss_factor, LOSS_FACTOR, ""),
+            (
+                "material.skin_roughness",
+                m.skin_roughness,
+                SKIN_ROUGHNESS,
+                "",
+            ),
         ];
         let optional = [
             (
@@ -325,6 +377,7 @@ impl FoodFile {
                 BODY_STIFFNESS,
                 "N/mm",
             ),
+            ("material.texture_um", m.texture_um, TEXTURE_UM, "µm"),
         ];
         for (name, r, lim, unit) in optional {
             if let Some(r) = r {
@@ -373,23 +426,7 @@ impl FoodFile {
                 ));
             }
         }
-        if !(m.poisson >= 0.0 && m.poisson < 0.5) {
-            return Err(format!("poisson must be in [0, 0.5), got {}", m.poisson));
-        }
-        if !(0.0..=1.0).contains(&m.crispness)
-            || m.loss_factor.is_nan()
-            || m.loss_factor <= 0.0
-            || m.loss_factor > 1.0
-        {
-            return Err("crispness must be in [0, 1] and loss_factor in (0, 1]".into());
-        }
         for (name, v, (min, max), unit) in [
-            (
-                "material.skin_roughness",
-                m.skin_roughness,
-                SKIN_ROUGHNESS,
-                "",
-            ),
             (
                 "material.membrane_tension",
                 m.membrane_tension,
@@ -455,6 +492,14 @@ pub mod limits {
     pub const BODY_STIFFNESS: (f64, f64) = (1e-3, 1e5);
     /// Skin roughness gain.
     pub const SKIN_ROUGHNESS: (f64, f64) = (0.0, 10.0);
+    /// Poisson's ratio: below the incompressible 0.5.
+    pub const POISSON: (f64, f64) = (0.0, 0.499);
+    /// Crispness.
+    pub const CRISPNESS: (f64, f64) = (0.0, 1.0);
+    /// Loss factor: some damping, at most critical-like.
+    pub const LOSS_FACTOR: (f64, f64) = (1e-3, 1.0);
+    /// Correlation length of a skin's surface profile (µm).
+    pub const TEXTURE_UM: (f64, f64) = (0.1, 5000.0);
     /// Membrane tension of a taut skin (N/m).
     pub const MEMBRANE_TENSION: (f64, f64) = (0.0, 1e4);
     /// The slicing DMP features φ₁ˣ, φ₁ᶻ (cm): no motion up to half a 20 cm knife edge.
@@ -529,13 +574,16 @@ mod tests {
     fn out_of_range_values_are_refused_naming_them() {
         let path = foods_dir().join("cucumber.ron");
         let mut food = FoodFile::from_file(&path).expect("cucumber");
-        food.material.poisson = 0.7;
+        food.material.poisson = Range::fixed(0.7);
         let e = food.validate(&path).expect_err("poisson");
         assert_eq!(
             e.to_string(),
-            format!("{}: poisson must be in [0, 0.5), got 0.7", path.display())
+            format!(
+                "{}: material.poisson = (0.7, 0.7, 0.7) must be (default, min, max) with 0 <= min <= default <= max <= 0.499",
+                path.display()
+            )
         );
-        food.material.poisson = 0.3;
+        food.material.poisson = Range::fixed(0.3);
         food.dmp.phi_x = f64::NAN;
         assert!(food.validate(&path).is_err());
     }
@@ -569,21 +617,25 @@ mod tests {
                 "material.density",
             ),
             (
-                "youngs_mpa: (2.5, 2.0, 3.0)",
-                "youngs_mpa: (2.5, 2.0, inf)",
+                "youngs_mpa: (2.5, 1.75, 3.57)",
+                "youngs_mpa: (2.5, 1.75, inf)",
                 "material.youngs_mpa",
             ),
             (
-                "skin_roughness: 0.15",
+                "skin_roughness: (0.15, 0.112, 0.188)",
                 "skin_roughness: NaN",
                 "material.skin_roughness",
             ),
             (
-                "crispness: 0.6",
-                "crispness: 0.6, membrane_tension: inf",
+                "crispness: (0.6, 0.45, 0.75)",
+                "crispness: (0.6, 0.45, 0.75), membrane_tension: inf",
                 "material.membrane_tension",
             ),
-            ("loss_factor: 0.1", "loss_factor: -inf", "loss_factor"),
+            (
+                "loss_factor: (0.1, 0.075, 0.125)",
+                "loss_factor: -inf",
+                "loss_factor",
+            ),
             (phi_x.as_str(), "phi_x: 1e300", "dmp.phi_x"),
             (
                 "name: \"cucumber\"",

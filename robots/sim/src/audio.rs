@@ -18,6 +18,7 @@
 //! or the grouping.
 
 use crate::cutting::{KNIFE_IMPACT_MASS, KnifeReport, TongReport};
+use crate::food::Fracture;
 use crate::rng::Noise;
 use crate::setup::{EgoNoiseSetup, MicMount, MicSetup, Mode, SimSetup};
 use std::f64::consts::PI;
@@ -31,6 +32,8 @@ const MODE_SCALE: f64 = 0.02;
 const CRACKLE_SCALE: f64 = 0.1;
 /// Scraping excitation scale [est].
 const SCRAPE_SCALE: f64 = 0.06;
+/// Share of the knife's motor vibration that a firm contact passes into the food [est].
+const KNIFE_TO_FOOD: f64 = 0.15;
 /// Length of the under-board delay line: delays are shorter than it.
 const RING: usize = 128;
 /// The longest under-board delay (frames).
@@ -546,7 +549,107 @@ pub struct AcousticInput {
     pub food_width: f64,
 }
 
-/// Fracture crackle: bursts of alternating clicks at a rate set by the crack's growth.
+/// What the food brings to the sound for a whole episode.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FoodAcoustics {
+    /// The food's own body modes, excited by hits, fracture and scraping, heard through the tongs
+    /// that hold it, the knife in it and the board under it.
+    pub modes: Vec<Mode>,
+    /// How it breaks, which shapes each fracture burst.
+    pub fracture: Fracture,
+    /// Bar wave speed √(E/ρ) of the flesh (m/s): stiffer cell walls ring higher when they snap.
+    pub bar_speed: f64,
+    /// Correlation length of the skin's surface profile (m): the scraping noise is low-passed at
+    /// slip speed over it.
+    pub texture: f64,
+}
+
+/// Kitchen background noise of one episode: a steady rumble and transients.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BackgroundNoise {
+    /// RMS of the rumble (full scale at a unit-gain microphone).
+    pub level: f64,
+    /// Mean transients per second.
+    pub events_per_s: f64,
+    /// Peak of a transient (full scale), drawn log-uniformly in this range.
+    pub event_peak: [f64; 2],
+}
+
+/// How the bursts of one fracture class sound (`reference/cutting-physics.md` §3.3): each burst is a
+/// decaying oscillation; bursts may come in clusters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct BurstShape {
+    /// Per-frame rotation of the burst's phasor, its decay included.
+    rot: (f64, f64),
+    /// Frames a burst lasts: at least `.0`, plus up to `.1` more.
+    len: (usize, usize),
+    /// Bursts that follow one in a cluster: at least `.0`, plus up to `.1` more (none when both 0).
+    cluster: (usize, usize),
+    /// Mean frames between the bursts of a cluster.
+    cluster_gap: f64,
+    /// Amplitude of a burst against a crisp click's.
+    gain: f64,
+}
+
+impl BurstShape {
+    /// The shape of `fracture` for a flesh of bar speed `c` (m/s), at `fs`.
+    fn new(fracture: Fracture, c: f64, fs: f64) -> BurstShape {
+        // [est] Snapping cell walls ring at a frequency that rises with the wall's stiffness: crisp
+        // tissue a few kHz (contact AE, Zdunek), fibres a kHz or so, soft tissue a few hundred Hz.
+        let stiff = (c / 20.0).sqrt();
+        let rot = |hz: f64, tau: f64| {
+            let w = 2.0 * PI * hz.min(0.45 * fs) / fs;
+            let r = (-1.0 / (tau * fs)).exp();
+            (r * w.cos(), r * w.sin())
+        };
+        // A burst is emitted as its first difference, which scales its ringing frequency by
+        // 2·sin(ω/2): divided out, so that each class keeps its level at its own frequency.
+        let level = |(c, s): (f64, f64)| 1.0 / (2.0 * (0.5 * s.atan2(c)).sin()).max(1e-3);
+        // Contact AE bursts last 20–200 µs.
+        let crisp = rot((2000.0 * stiff).clamp(2000.0, 12_000.0), 1e-4);
+        match fracture {
+            Fracture::Crisp => BurstShape {
+                rot: crisp,
+                len: (4, 6),
+                cluster: (0, 0),
+                cluster_gap: 1.0,
+                gain: level(crisp),
+            },
+            Fracture::Layered => BurstShape {
+                rot: crisp,
+                len: (4, 6),
+                // 3–10 bursts within 5–20 ms as each layer gives.
+                cluster: (2, 7),
+                cluster_gap: 1.5e-3 * fs,
+                gain: level(crisp),
+            },
+            Fracture::Fibrous => {
+                let r = rot((600.0 * stiff).clamp(500.0, 4000.0), 6e-4);
+                BurstShape {
+                    rot: r,
+                    len: ((2e-3 * fs) as usize, (1e-3 * fs) as usize),
+                    // A string gives in a run of a few snaps.
+                    cluster: (1, 4),
+                    cluster_gap: 3e-3 * fs,
+                    gain: 0.1 * level(r),
+                }
+            }
+            Fracture::Soft => {
+                let r = rot((150.0 * stiff).clamp(60.0, 800.0), 2e-3);
+                BurstShape {
+                    rot: r,
+                    len: ((6e-3 * fs) as usize, (2e-3 * fs) as usize),
+                    cluster: (0, 0),
+                    cluster_gap: 1.0,
+                    gain: 0.03 * level(r),
+                }
+            }
+        }
+    }
+}
+
+/// Fracture crackle: decaying bursts at a rate set by the crack's growth, shaped by the fracture
+/// class.
 #[derive(Debug, Clone, Copy)]
 struct Crackle {
     rate: f64,
@@ -554,26 +657,63 @@ struct Crackle {
     step: f64,
     amp: f64,
     wait: f64,
+    shape: BurstShape,
     burst_left: usize,
-    burst_amp: f64,
+    /// The running burst's phasor.
+    re: f64,
+    im: f64,
+    /// Bursts still to come in the running cluster.
+    cluster_left: usize,
+    /// The phasor's last output: a burst is emitted as its first difference, so that it carries no
+    /// DC (a snapping cell wall moves and comes back).
+    last: f64,
 }
 
 impl Crackle {
+    fn new(shape: BurstShape) -> Crackle {
+        Crackle {
+            rate: 0.0,
+            step: 0.0,
+            amp: 0.0,
+            wait: 1.0,
+            shape,
+            burst_left: 0,
+            re: 0.0,
+            im: 0.0,
+            cluster_left: 0,
+            last: 0.0,
+        }
+    }
+
     fn active(&self) -> bool {
-        self.rate > 0.0 || self.burst_left > 0
+        self.rate > 0.0 || self.burst_left > 0 || self.cluster_left > 0 || self.last != 0.0
     }
 
     #[inline]
     fn tick(&mut self, rng: &mut Noise) -> f64 {
+        let v = self.phasor(rng);
+        let d = v - self.last;
+        self.last = v;
+        d
+    }
+
+    /// The bursts' phasor, one frame on.
+    #[inline]
+    fn phasor(&mut self, rng: &mut Noise) -> f64 {
         if self.burst_left > 0 {
             self.burst_left -= 1;
-            self.burst_amp = -self.burst_amp * 0.6;
-            return self.burst_amp;
+            let (c, s) = self.shape.rot;
+            (self.re, self.im) = (self.re * c - self.im * s, self.re * s + self.im * c);
+            return self.re;
         }
-        if self.rate <= 0.0 {
+        if self.rate <= 0.0 && self.cluster_left == 0 {
             return 0.0;
         }
-        self.wait -= self.step;
+        self.wait -= if self.cluster_left > 0 {
+            1.0 / self.shape.cluster_gap
+        } else {
+            self.step
+        };
         if self.wait > 0.0 {
             return 0.0;
         }
@@ -584,9 +724,81 @@ impl Crackle {
             .powf(-1.0 / 0.75)
             .min(100.0)
             * 0.01;
-        self.burst_left = 1 + (rng.uniform() * 4.0) as usize;
-        self.burst_amp = self.amp * a * 10.0 * if rng.uniform() < 0.5 { 1.0 } else { -1.0 };
-        self.burst_amp
+        let (l0, l1) = self.shape.len;
+        self.burst_left = l0 + (rng.uniform() * l1 as f64) as usize;
+        let sign = if rng.uniform() < 0.5 { 1.0 } else { -1.0 };
+        // In sine phase: the burst starts from rest, without a step.
+        self.re = 0.0;
+        self.im = self.amp * a * 10.0 * self.shape.gain * sign;
+        let (c0, c1) = self.shape.cluster;
+        if self.cluster_left > 0 {
+            self.cluster_left -= 1;
+        } else if c0 + c1 > 0 {
+            self.cluster_left = c0 + (rng.uniform() * c1 as f64) as usize;
+        }
+        self.re
+    }
+}
+
+/// Kitchen background: a low-passed rumble and transients that ring a random frequency.
+#[derive(Debug, Clone, Copy)]
+struct Background {
+    noise: BackgroundNoise,
+    /// The rumble's low-pass state and coefficient.
+    lp: f64,
+    lp_coef: f64,
+    /// `events_per_s / fs`.
+    step: f64,
+    fs: f64,
+    wait: f64,
+    /// The running transient's phasor and rotation.
+    re: f64,
+    im: f64,
+    rot: (f64, f64),
+}
+
+impl Background {
+    fn new(noise: BackgroundNoise, fs: f64) -> Background {
+        Background {
+            noise,
+            lp: 0.0,
+            // [est] A kitchen's rumble sits below a few hundred Hz.
+            lp_coef: 1.0 - (-2.0 * PI * 300.0 / fs).exp(),
+            step: noise.events_per_s / fs,
+            fs,
+            wait: 1.0,
+            re: 0.0,
+            im: 0.0,
+            rot: (0.0, 0.0),
+        }
+    }
+
+    #[inline]
+    fn tick(&mut self, rng: &mut Noise) -> f64 {
+        let fs = self.fs;
+        // The one-pole's output has RMS √(coef/2) of its unit-variance input's; the draw is uniform
+        // in [-1, 1) (RMS 1/√3).
+        self.lp += (rng.signed() - self.lp) * self.lp_coef;
+        if self.step > 0.0 {
+            self.wait -= self.step;
+            if self.wait <= 0.0 {
+                self.wait = rng.exponential();
+                let [lo, hi] = self.noise.event_peak;
+                let peak = lo * (hi / lo.max(1e-12)).powf(rng.uniform());
+                // [est] Something set down or dropped: a ring between 200 Hz and 5 kHz that dies in
+                // 10–80 ms.
+                let hz = 200.0 * 25f64.powf(rng.uniform());
+                let tau = 0.01 + 0.07 * rng.uniform();
+                let w = 2.0 * PI * hz / fs;
+                let r = (-1.0 / (tau * fs)).exp();
+                self.rot = (r * w.cos(), r * w.sin());
+                self.re = 0.0;
+                self.im = peak;
+            }
+        }
+        let (c, s) = self.rot;
+        (self.re, self.im) = (self.re * c - self.im * s, self.re * s + self.im * c);
+        self.noise.level * self.lp * (6.0 / self.lp_coef).sqrt() + self.im
     }
 }
 
@@ -595,6 +807,8 @@ impl Crackle {
 struct Scratch {
     knife_x: [f64; BLOCK],
     crackle: [f64; BLOCK],
+    /// The kitchen's background of each frame.
+    background: [f64; BLOCK],
     /// The two motor noises of each frame (knife arm, tong arm).
     ego: [L2; BLOCK],
     /// The four noise-floor values and the mains hum of each frame.
@@ -602,6 +816,8 @@ struct Scratch {
     mains: [f64; BLOCK],
     /// The board's excitation: the [`MAX_DELAY`] frames before this block, then this block's.
     board_x: [f64; MAX_DELAY + BLOCK],
+    /// The food bank's input of each frame.
+    food_in: [f64; BLOCK],
     /// Each bank's input and output: bank `k` is lane `k % 4` of entry `k / 4`.
     bank_x: Vec<[L4; BLOCK]>,
     bank_y: Vec<[L4; BLOCK]>,
@@ -616,7 +832,7 @@ struct Scratch {
 const KNIFE_BANK: usize = 0;
 /// Index of the tongs' bank.
 const TONG_BANK: usize = 1;
-/// Index of the first under-board bank.
+/// Index of the first under-board bank; the food's bank follows the under-board ones.
 const BOARD_BANK: usize = 2;
 
 /// The sources of one control period and the states that run through it frame by frame: force
@@ -639,6 +855,10 @@ struct Excitation {
     food_lp: f64,
     food_lp_coef: f64,
     tong_coupling: f64,
+    /// How much of the knife's motor vibration passes into the food through the edge's contact:
+    /// (at the period's start, at its end).
+    knife_to_food: (f64, f64),
+    background: Option<Background>,
     ego_knife: EgoNoise,
     ego_tong: EgoNoise,
     mains_c: f64,
@@ -655,6 +875,7 @@ impl Excitation {
     fn run(&mut self, rng: &mut Noise, first: usize, inv: f64, len: usize, sc: &mut Scratch) {
         let (k0, k1) = self.knife_scrape;
         let (b0, b1) = self.board_scrape;
+        let (f0, f1) = self.knife_to_food;
         let Some(tool_x) = sc.bank_x.first_mut() else {
             return;
         };
@@ -669,6 +890,7 @@ impl Excitation {
         let (mut mains_c, mut mains_s) = (self.mains_c, self.mains_s);
         let (mains_rc, mains_rs) = (self.mains_rc, self.mains_rs);
         let mut ego = EgoPair::load([&self.ego_knife, &self.ego_tong]);
+        let mut background = self.background;
         let mut r = rng.clone();
         #[allow(
             clippy::needless_range_loop,
@@ -692,6 +914,9 @@ impl Excitation {
             }
             let food_x = food_pulse.tick();
             knife_x += food_x;
+            // The food's body rings under whatever excites it: the hit, its own fracture and the
+            // skin being scraped (the knife's motor vibration is added below, once drawn).
+            sc.food_in[i] = food_x + crackle + if ks > 0.0 { ks * lp_k } else { 0.0 };
             // The food rests on the board: a hard hit on it reaches the under-board microphones too.
             board_x += 0.3 * food_x;
             // Food-borne vibration reaches the tongs through a lossy path.
@@ -706,12 +931,21 @@ impl Excitation {
             // The knife arm's motor-noise draw comes first, then the tong arm's.
             let r_knife = r.signed();
             sc.ego[i] = ego.tick(L2::new([r_knife, r.signed()]));
+            // The knife arm's vibration reaches the food through the edge wherever they touch: what
+            // the tongs then hear is that vibration through the food's body modes.
+            let kf = f0 + (f1 - f0) * a;
+            if kf > 0.0 {
+                sc.food_in[i] += kf * sc.ego[i].lanes()[0];
+            }
             let mc = mains_c * mains_rc - mains_s * mains_rs;
             let ms = mains_s * mains_rc + mains_c * mains_rs;
             (mains_c, mains_s) = (mc, ms);
             sc.mains[i] = ms;
             // One draw gives the four noise-floor values of this frame.
             sc.noise[i] = noise_floor(r.next_u64());
+            if let Some(bg) = background.as_mut() {
+                sc.background[i] = bg.tick(&mut r);
+            }
         }
         *rng = r;
         (self.knife_pulse, self.board_pulse) = (knife_pulse, board_pulse);
@@ -719,6 +953,7 @@ impl Excitation {
         self.crackle = crackle_state;
         (self.scrape_lp_k, self.scrape_lp_b, self.food_lp) = (lp_k, lp_b, food_lp);
         (self.mains_c, self.mains_s) = (mains_c, mains_s);
+        self.background = background;
         ego.store([&mut self.ego_knife, &mut self.ego_tong]);
     }
 }
@@ -730,8 +965,13 @@ pub struct AudioEngine {
     sources: Vec<Source>,
     /// One front end per channel, then silent ones up to a multiple of four (lanes).
     fronts: Vec<FrontEnd>,
-    /// Knife, tongs, one bank per under-board microphone, then empty ones up to a multiple of four.
+    /// Knife, tongs, one bank per under-board microphone, the food's, then empty ones up to a
+    /// multiple of four.
     banks: Vec<ModalBank>,
+    /// Index of the food's bank in `banks`.
+    food_bank: usize,
+    /// Correlation length of the food's skin (m), for its scraping noise.
+    food_texture: f64,
     knife_embedded_zeta: f64,
     tong_grip_zeta: f64,
     board_k: f64,
@@ -751,11 +991,15 @@ pub struct AudioEngine {
 }
 
 impl AudioEngine {
-    /// The engine of `setup`'s microphones; `gains_db` are this episode's per-channel gain offsets.
+    /// The engine of `setup`'s microphones; `gains_db` are this episode's per-channel gain offsets,
+    /// `food` what the episode's food brings to the sound (none on an empty board), `background`
+    /// the kitchen's noise.
     pub fn new(
         setup: &SimSetup,
         gains_db: &[f64],
         ego_levels: [f64; 2],
+        food: Option<&FoodAcoustics>,
+        background: Option<BackgroundNoise>,
         rng: Noise,
     ) -> AudioEngine {
         let fs = setup.audio_rate;
@@ -793,12 +1037,16 @@ impl AudioEngine {
             fronts.push(front_end(m, gains_db.get(i).copied().unwrap_or(0.0), fs));
         }
         let n_board = banks.len() - BOARD_BANK;
+        let food_bank = banks.len();
+        banks.push(ModalBank::new(food.map_or(&[], |f| &f.modes[..]), fs));
         banks.resize(banks.len().next_multiple_of(4), ModalBank::new(&[], fs));
         fronts.resize(fronts.len().next_multiple_of(4), FrontEnd::default());
         let w_mains = 2.0 * PI * 60.0 / fs;
         let scratch = Box::new(Scratch {
             knife_x: [0.0; BLOCK],
             crackle: [0.0; BLOCK],
+            background: [0.0; BLOCK],
+            food_in: [0.0; BLOCK],
             ego: [L2::default(); BLOCK],
             noise: [L4::default(); BLOCK],
             mains: [0.0; BLOCK],
@@ -818,6 +1066,8 @@ impl AudioEngine {
             board_k: setup.board.stiffness,
             board_roughness: setup.board.roughness,
             board_quiet_frames: 0,
+            food_bank,
+            food_texture: food.map_or(5e-6, |f| f.texture),
             board_delay: vec![0; n_board],
             board_gain: vec![1.0; n_board],
             exc: Excitation {
@@ -825,14 +1075,11 @@ impl AudioEngine {
                 board_pulse: Pulse::default(),
                 food_pulse: Pulse::default(),
                 tong_pulse: Pulse::default(),
-                crackle: Crackle {
-                    rate: 0.0,
-                    step: 0.0,
-                    amp: 0.0,
-                    wait: 1.0,
-                    burst_left: 0,
-                    burst_amp: 0.0,
-                },
+                crackle: Crackle::new(BurstShape::new(
+                    food.map_or(Fracture::Crisp, |f| f.fracture),
+                    food.map_or(50.0, |f| f.bar_speed),
+                    fs,
+                )),
                 knife_scrape: (0.0, 0.0),
                 board_scrape: (0.0, 0.0),
                 scrape_lp_k: 0.0,
@@ -842,6 +1089,8 @@ impl AudioEngine {
                 food_lp: 0.0,
                 food_lp_coef: 0.5,
                 tong_coupling: 0.05,
+                knife_to_food: (0.0, 0.0),
+                background: background.map(|b| Background::new(b, fs)),
                 ego_knife: EgoNoise::new(&setup.ego_noise, ego_levels[0]),
                 ego_tong: EgoNoise::new(&setup.ego_noise, ego_levels[1]),
                 mains_c: 1.0,
@@ -899,24 +1148,38 @@ impl AudioEngine {
             || self.exc.food_pulse.active()
             || self.exc.food_lp.abs() > 1e-9
             || self.banks[TONG_BANK].ringing();
+        let (f0, f1) = self.exc.knife_to_food;
+        let food_on = crackling
+            || self.exc.food_pulse.active()
+            || k0 > 0.0
+            || k1 > 0.0
+            || f0 > 0.0
+            || f1 > 0.0
+            || self.banks[self.food_bank].ringing();
         self.board_quiet_frames += frames;
         let start = out.len();
         out.resize(start + frames * nch, 0.0);
         let inv = 1.0 / frames.max(1) as f64;
         for (b, block) in out[start..].chunks_mut(BLOCK * nch.max(1)).enumerate() {
-            self.render_block(b * BLOCK, inv, [knife_on, tong_on, board_on], block);
+            self.render_block(
+                b * BLOCK,
+                inv,
+                [knife_on, tong_on, board_on, food_on],
+                block,
+            );
         }
         self.frames += frames as u64;
         self.exc.knife_scrape.0 = k1;
         self.exc.board_scrape.0 = b1;
+        self.exc.knife_to_food.0 = f1;
         let n = (self.exc.mains_c * self.exc.mains_c + self.exc.mains_s * self.exc.mains_s).sqrt();
         self.exc.mains_c /= n;
         self.exc.mains_s /= n;
     }
 
     /// Synthesises the frames from `first` (of this period) into `out`, interleaved; `on` says which
-    /// banks ring this period (knife, tongs, board).
-    fn render_block(&mut self, first: usize, inv: f64, on: [bool; 3], out: &mut [f32]) {
+    /// banks ring this period (knife, tongs, board, food).
+    fn render_block(&mut self, first: usize, inv: f64, on: [bool; 4], out: &mut [f32]) {
         let nch = self.sources.len();
         let len = out.len().checked_div(nch).unwrap_or(0).min(BLOCK);
         let sc = &mut *self.scratch;
@@ -933,13 +1196,17 @@ impl AudioEngine {
                 x.lanes_mut()[k % 4] = *h * g;
             }
         }
+        let fb = self.food_bank;
+        for (x, f) in sc.bank_x[fb / 4][..len].iter_mut().zip(&sc.food_in) {
+            x.lanes_mut()[fb % 4] = *f;
+        }
         // The banks, four at a time.
-        let [knife_on, tong_on, board_on] = on;
-        let n_banks = BOARD_BANK + self.board_delay.len();
+        let [knife_on, tong_on, board_on, food_on] = on;
         let is_on = |k: usize| match k {
             KNIFE_BANK => knife_on,
             TONG_BANK => tong_on,
-            _ => board_on && k < n_banks,
+            _ if k == fb => food_on,
+            _ => board_on && k < fb,
         };
         for (q, ((banks, x), y)) in self
             .banks
@@ -960,6 +1227,12 @@ impl AudioEngine {
                 .iter()
                 .map(move |y| y.lanes()[k % 4])
         };
+        // [est] The food's vibration reaches the tongs that squeeze it fully and the board it rests
+        // on a little; the background is air- and table-borne, strongest under the board.
+        let food_to_tong = self.exc.tong_coupling;
+        if self.exc.background.is_none() {
+            sc.background[..len].fill(0.0);
+        }
         for (ch, src) in self.sources.iter().enumerate() {
             let x = sc.chan_x[ch / 4][..len]
                 .iter_mut()
@@ -975,20 +1248,32 @@ impl AudioEngine {
                     {
                         *x = ky + 0.05 * kx + c + e.lanes()[0];
                     }
+                    // The food's body reaches the handle through the crackle and the pulses above:
+                    // its modes, which the knife's own vibration drives, would hear the knife twice.
+                    for (x, g) in sc.chan_x[ch / 4][..len].iter_mut().zip(&sc.background) {
+                        x.lanes_mut()[ch % 4] += 0.3 * g;
+                    }
                 }
                 Source::Tong => {
-                    for ((x, ty), e) in x.zip(bank_y(TONG_BANK)).zip(&sc.ego) {
-                        *x = ty + self.tong_hum * e.lanes()[1];
+                    for ((((x, ty), e), fy), g) in x
+                        .zip(bank_y(TONG_BANK))
+                        .zip(&sc.ego)
+                        .zip(bank_y(fb))
+                        .zip(&sc.background)
+                    {
+                        *x = ty + self.tong_hum * e.lanes()[1] + food_to_tong * fy + 0.3 * g;
                     }
                 }
                 Source::Board { index, .. } => {
-                    for (((x, b), ky), e) in x
+                    for (((((x, b), ky), e), fy), g) in x
                         .zip(bank_y(BOARD_BANK + index))
                         .zip(bank_y(KNIFE_BANK))
                         .zip(&sc.ego)
+                        .zip(bank_y(fb))
+                        .zip(&sc.background)
                     {
                         let [ek, et] = *e.lanes();
-                        *x = b + 0.03 * ky + 0.08 * (ek + et);
+                        *x = b + 0.03 * ky + 0.08 * (ek + et) + 0.05 * fy + g;
                     }
                 }
             }
@@ -1091,6 +1376,15 @@ impl AudioEngine {
             0.0
         };
         self.exc.knife_scrape.1 = (skin + flank) * SCRAPE_SCALE / fs * 1e3;
+        // [est] The edge passes more of the blade's vibration the harder it presses, up to a few
+        // newtons, and all of it once embedded.
+        self.exc.knife_to_food.1 = if k.embedded || k.side {
+            KNIFE_TO_FOOD
+        } else if k.food_normal > 0.0 {
+            KNIFE_TO_FOOD * (k.food_normal / 4.0).min(1.0).sqrt()
+        } else {
+            0.0
+        };
         let board = if k.board_slip > 1e-3 && k.board_normal > 0.0 {
             self.board_roughness * k.board_normal.powf(0.75) * (k.board_slip / 0.02).powf(0.75)
         } else {
@@ -1100,10 +1394,16 @@ impl AudioEngine {
         // stays below clipping on the nearer under-board microphone.
         self.exc.board_scrape.1 = 0.3 * board * SCRAPE_SCALE / fs * 1e3;
         let cutoff = |v: f64, l: f64| {
-            let fc = (v / l).clamp(300.0, fs / 4.0);
+            let fc = (v / l).clamp(80.0, fs / 4.0);
             1.0 - (-2.0 * PI * fc / fs).exp()
         };
-        self.exc.scrape_coef_k = cutoff(k.food_slip.max(k.crack_speed), 2e-6);
+        // The skin's own texture outside; inside, the flanks slide over cut cells (a few µm of wall
+        // roughness) at the sawing or the sinking speed, whichever is faster.
+        self.exc.scrape_coef_k = if k.embedded {
+            cutoff(k.food_slip.max(k.crack_speed), 2e-6)
+        } else {
+            cutoff(k.food_slip, self.food_texture)
+        };
         self.exc.scrape_coef_b = cutoff(k.board_slip, 1e-6);
         // Fracture crackle: rate ∝ c·(dA/dt)/A_cell, amplitude ∝ √(R·A_cell)·√E.
         let a_cell = 4e-8;
@@ -1141,6 +1441,13 @@ impl AudioEngine {
         tiny(&mut self.exc.food_lp);
         tiny(&mut self.exc.scrape_lp_k);
         tiny(&mut self.exc.scrape_lp_b);
+        tiny(&mut self.exc.crackle.re);
+        tiny(&mut self.exc.crackle.im);
+        if let Some(bg) = self.exc.background.as_mut() {
+            tiny(&mut bg.re);
+            tiny(&mut bg.im);
+            tiny(&mut bg.lp);
+        }
         for bank in &mut self.banks {
             bank.y1.iter_mut().chain(bank.y2.iter_mut()).for_each(tiny);
         }

@@ -1,11 +1,11 @@
 //! [`SimBackend`]: the simulated [`Backend`].
 
 use crate::arm::{ArmSim, ContactForce};
-use crate::audio::{AcousticInput, AudioEngine};
+use crate::audio::{AcousticInput, AudioEngine, BackgroundNoise, FoodAcoustics};
 use crate::cutting::{KnifeGeom, Scene};
 use crate::food::{FoodInstance, FoodLibrary, FoodSpec};
 use crate::rng::{Noise, Purpose, stream};
-use crate::setup::{Fault, FaultStream, SimError, SimSetup, ToolKind};
+use crate::setup::{BoardSurface, Fault, FaultStream, SimError, SimSetup, ToolKind};
 use crate::wrench::WrenchSensor;
 use nalgebra::{Isometry3, Vector3};
 use rand::Rng;
@@ -14,6 +14,10 @@ use sous_api::{
     GroundTruth, Observation,
 };
 use std::path::{Path, PathBuf};
+
+/// How far inside the board's +x edge the food's free end stays (m): room for the knife to land on
+/// the board beyond the food, where the localisation starts.
+const FREE_END_MARGIN: f64 = 0.04;
 
 /// How to build a simulator beyond its setup file.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -58,6 +62,12 @@ pub struct Nuisances {
     pub mic_gains_db: Vec<f64>,
     /// The ego-noise levels of the knife and tong arms.
     pub ego_levels: [f64; 2],
+    /// The board the episode drew (material and mode frequencies).
+    pub board: BoardSurface,
+    /// The food's shift from the setup's placement (x, y, m) and its yaw (rad).
+    pub food_pose: [f64; 3],
+    /// The kitchen background's steady level (dBFS), if the setup has a background.
+    pub background_dbfs: Option<f64>,
 }
 
 /// The simulated bimanual cutting setup.
@@ -76,6 +86,8 @@ pub struct SimBackend {
     food_spec: Option<FoodSpec>,
     wrench: Vec<WrenchSensor>,
     mic_gains_db: Vec<f64>,
+    food_pose: [f64; 3],
+    background_dbfs: Option<f64>,
     ego_levels: [f64; 2],
     contact_wrench: Vec<(Vector3<f64>, Vector3<f64>)>,
     audio: Option<AudioEngine>,
@@ -166,9 +178,49 @@ impl SimBackend {
         // purpose: a food file's draws do not shift the sensors', and foods do not share nuisances.
         let key = food_name.as_deref().unwrap_or("");
         let rng = |purpose: Purpose| stream(options.seed, key, purpose);
-        let food = food_spec
-            .as_ref()
-            .map(|s| FoodInstance::draw(s, setup.food_placement.center, &mut rng(Purpose::Food)));
+        // The board of this episode: one of the setup's, its modes shifted.
+        let mut kitchen = rng(Purpose::Kitchen);
+        let boards = 1 + setup.board.alternatives.len();
+        let pick = ((kitchen.random::<f64>() * boards as f64) as usize).min(boards - 1);
+        let mut surface = match pick {
+            0 => setup.board.surface(),
+            i => setup.board.alternatives[i - 1].clone(),
+        };
+        for m in &mut surface.modes {
+            m.hz *= 1.0 + setup.board.mode_spread * (2.0 * kitchen.random::<f64>() - 1.0);
+        }
+        setup.board = setup.board.with_surface(surface);
+        let background = setup.background.map(|b| {
+            let [lo, hi] = b.level_dbfs;
+            let db = lo + (hi - lo) * kitchen.random::<f64>();
+            let amp = |db: f64| 10f64.powf(db / 20.0);
+            (
+                db,
+                BackgroundNoise {
+                    level: amp(db),
+                    events_per_s: b.events_per_s,
+                    event_peak: b.event_dbfs.map(amp),
+                },
+            )
+        });
+        // Where the food lies this time: shifted and turned, its free end kept off the board's edge.
+        let fp = setup.food_placement;
+        let mut pose_rng = rng(Purpose::Pose);
+        let mut spread = |s: f64| s * (2.0 * pose_rng.random::<f64>() - 1.0);
+        let shift = [spread(fp.spread[0]), spread(fp.spread[1])];
+        let yaw = spread(fp.yaw_deg.to_radians());
+        let center = [fp.center[0] + shift[0], fp.center[1] + shift[1]];
+        let end_limit = setup.board.center[0] + setup.board.size[0] / 2.0 - FREE_END_MARGIN;
+        let mut food_pose = [shift[0], shift[1], yaw];
+        let food = food_spec.as_ref().map(|s| {
+            let mut f = FoodInstance::draw(s, center, &mut rng(Purpose::Food));
+            f.yaw = yaw;
+            if f.x_max > end_limit {
+                food_pose[0] -= f.x_max - end_limit;
+                f.shift_x(end_limit - f.x_max);
+            }
+            f
+        });
         let [blo, bhi] = setup.knife.sharpness_bsi;
         let bsi = blo + (bhi - blo) * rng(Purpose::Knife).random::<f64>();
         let knife = KnifeGeom {
@@ -177,6 +229,12 @@ impl SimBackend {
             tan_alpha: setup.knife.spine / (2.0 * setup.knife.blade_height),
             bsi,
         };
+        let food_sound = food.as_ref().map(|f| FoodAcoustics {
+            modes: f.body_modes(),
+            fracture: f.fracture,
+            bar_speed: f.bar_speed,
+            texture: f.texture,
+        });
         let scene = Scene::new(setup.board.clone(), food, knife, setup.substeps);
         let (mut bias_rng, mut noise_rng) = (rng(Purpose::WrenchBias), rng(Purpose::WrenchNoise));
         let mut wrench: Vec<WrenchSensor> = arms
@@ -213,7 +271,14 @@ impl SimBackend {
         let audio = if options.no_audio || setup.mics.is_empty() {
             None
         } else {
-            Some(AudioEngine::new(&setup, &gains, ego, audio_rng))
+            Some(AudioEngine::new(
+                &setup,
+                &gains,
+                ego,
+                food_sound.as_ref(),
+                background.map(|b| b.1),
+                audio_rng,
+            ))
         };
         let mut info = crate::package::backend_info(&setup, audio.is_some());
         for (described, arm) in info.arms.iter_mut().zip(&arms) {
@@ -234,6 +299,8 @@ impl SimBackend {
             wrench,
             mic_gains_db: gains,
             ego_levels: ego,
+            food_pose,
+            background_dbfs: background.map(|b| b.0),
             contact_wrench: vec![(Vector3::zeros(), Vector3::zeros()); n],
             audio,
             audio_buf: Vec::new(),
@@ -276,6 +343,9 @@ impl SimBackend {
                 .collect(),
             mic_gains_db: self.mic_gains_db.clone(),
             ego_levels: self.ego_levels,
+            board: self.scene.board.surface(),
+            food_pose: self.food_pose,
+            background_dbfs: self.background_dbfs,
         }
     }
 

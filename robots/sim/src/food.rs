@@ -6,13 +6,13 @@
 //! (optionally hollow), so that a cut-off slice leaves the food shorter and a slice near the end of a
 //! round food is small.
 
-use crate::setup::SimError;
+use crate::setup::{Mode, SimError};
 use rand::Rng;
 use std::path::{Path, PathBuf};
 
 /// The food file format lives in `sous-food`, which the slicing skill reads too; these are its types
 /// under the names the simulator has always used.
-pub use sous_food::{DmpParams, FoodError, FoodFile as FoodSpec, Material, Range, Shape};
+pub use sous_food::{DmpParams, FoodError, FoodFile as FoodSpec, Fracture, Material, Range, Shape};
 
 /// Drawing a value of a food file's [`Range`] for one episode.
 pub trait DrawRange {
@@ -219,12 +219,20 @@ pub struct FoodInstance {
     pub friction: f64,
     /// Knife-on-skin friction.
     pub skin_friction: f64,
+    /// Density-normalised flesh modulus √(E/ρ) (m/s), the bar wave speed that sets the body modes.
+    pub bar_speed: f64,
     /// Crispness 0–1.
     pub crispness: f64,
     /// Loss factor.
     pub loss_factor: f64,
     /// Skin roughness gain.
     pub skin_roughness: f64,
+    /// How the food breaks (its fracture sound).
+    pub fracture: Fracture,
+    /// Correlation length of the skin's surface profile (m).
+    pub texture: f64,
+    /// Yaw of the food's axis from world x (rad): a cut across x meets a section wider by 1/cos.
+    pub yaw: f64,
     /// Membrane tension (N/m).
     pub membrane_tension: f64,
     /// Stone radius (m), if any.
@@ -305,22 +313,32 @@ impl FoodInstance {
         };
         let e = m.youngs_mpa.draw(rng) * 1e6;
         let toughness = m.toughness.draw(rng);
+        let poisson = m.poisson.draw(rng);
+        let density = m.density.draw(rng);
         FoodInstance {
             name: spec.name.clone(),
             cuttable: spec.cuttable,
-            density: m.density.draw(rng),
-            e_star: e / (1.0 - m.poisson * m.poisson),
+            density,
+            e_star: e / (1.0 - poisson * poisson),
             e_star_skin: m.skin_youngs_mpa.map_or(e, |r| r.draw(rng) * 1e6)
-                / (1.0 - m.poisson * m.poisson),
+                / (1.0 - poisson * poisson),
+            bar_speed: (e / density).sqrt(),
             toughness,
             skin_toughness: m.skin_toughness.draw(rng),
             skin_thickness: m.skin_thickness.draw(rng) * mm,
             rind_toughness: m.rind_toughness.map_or(toughness, |r| r.draw(rng)),
             friction: m.friction.draw(rng),
             skin_friction: m.skin_friction.draw(rng),
-            crispness: m.crispness,
-            loss_factor: m.loss_factor,
-            skin_roughness: m.skin_roughness,
+            crispness: m.crispness.draw(rng).clamp(0.0, 1.0),
+            loss_factor: m.loss_factor.draw(rng),
+            skin_roughness: m.skin_roughness.draw(rng),
+            fracture: m.fracture.unwrap_or(if m.crispness.0 >= 0.5 {
+                Fracture::Crisp
+            } else {
+                Fracture::Soft
+            }),
+            texture: m.texture_um.map_or(5.0, |r| r.draw(rng)) * 1e-6,
+            yaw: 0.0,
             membrane_tension: m.membrane_tension,
             stone_radius: m.stone_diameter.map(|r| r.draw(rng) * mm / 2.0),
             body_k: m.body_stiffness.map(|r| r.draw(rng) * 1e3),
@@ -358,7 +376,7 @@ impl FoodInstance {
         }
         Some(Section {
             zc,
-            half_w,
+            half_w: half_w / self.yaw.cos().max(0.5),
             half_h,
             rect,
             wall: self.wall,
@@ -393,6 +411,53 @@ impl FoodInstance {
         // ripe tomato, 5–10 N/mm for a cucumber, tens of N/mm for hard foods; spongy peels override it.
         self.body_k
             .unwrap_or(0.05 * self.e_star_skin * sec.width().max(0.005))
+    }
+
+    /// The body's lowest vibration modes, for the sound (`reference/cutting-physics.md` §3.1): a solid
+    /// body's first spheroidal modes from its radius a and bar speed c = √(E/ρ) (a sphere's n = 2,
+    /// 3, 4 modes at ω·a/c ≈ 1.64, 2.4, 3.1 for ν ≈ 0.3), a long body's first two free–free bending
+    /// modes (22.4 and 61.7·c·r_g/L², r_g = a/2), a hollow one's shell modes below its ring frequency
+    /// c/(2π·a), all damped by the loss factor (ζ = η/2, the hollow ones less) and quieter for a
+    /// heavier food.
+    pub fn body_modes(&self) -> Vec<Mode> {
+        use std::f64::consts::PI;
+        let (a, long) = match self.shape {
+            DrawnShape::Cylinder { r } => (r, self.length),
+            DrawnShape::Cone { r0, r1 } => (0.5 * (r0 + r1), self.length),
+            DrawnShape::Ellipsoid { a, b, c } => ((b * c).sqrt(), 2.0 * a),
+            DrawnShape::Block { w, h } => (w.min(h / 2.0), self.length),
+        };
+        let a = a.max(0.005);
+        let c = self.bar_speed;
+        let zeta = (0.5 * self.loss_factor).clamp(0.005, 0.5);
+        // A kilogram of watermelon moves less under the same impulse than an 80 g jalapeño.
+        let mass_gain = (0.1 / self.mass().max(1e-3)).sqrt().clamp(0.3, 3.0);
+        let mode = |hz: f64, zeta: f64, gain: f64| Mode {
+            hz: hz.clamp(20.0, 8000.0),
+            zeta,
+            gain: gain * mass_gain,
+        };
+        let mut modes = Vec::new();
+        if let Some(t) = self.wall {
+            // The plate wave speed √(E*/ρ), E* = E/(1 − ν²), sets the ring frequency.
+            let ring = (self.e_star / self.density).sqrt() / (2.0 * PI * a);
+            let thin = (t / a).sqrt();
+            for (k, g) in [(0.45, 1.2), (0.7, 0.9), (0.95, 0.6)] {
+                modes.push(mode(ring * k * (0.5 + thin), 0.7 * zeta, g));
+            }
+        } else {
+            let f1 = 1.64 * c / (2.0 * PI * a);
+            for (k, g) in [(1.0, 1.0), (1.46, 0.7), (1.89, 0.5)] {
+                modes.push(mode(f1 * k, zeta, g));
+            }
+        }
+        if long > 3.0 * a {
+            let fb = c * (a / 2.0) / (2.0 * PI * long * long);
+            for (k, g) in [(22.4, 0.6), (61.7, 0.4)] {
+                modes.push(mode(fb * k, zeta, g));
+            }
+        }
+        modes
     }
 
     /// Mass of what is left (kg), from the density and the drawn shape.

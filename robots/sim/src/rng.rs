@@ -34,11 +34,15 @@ pub enum Purpose {
     WrenchNoise,
     /// The per-sample noise generator of the microphones.
     AudioNoise,
+    /// Where the food lies on the board: its shift and yaw.
+    Pose,
+    /// The kitchen: which board, its mode frequencies, the background noise's level.
+    Kitchen,
 }
 
 impl Purpose {
     /// Every purpose.
-    pub const ALL: [Purpose; 7] = [
+    pub const ALL: [Purpose; 9] = [
         Purpose::Food,
         Purpose::Knife,
         Purpose::WrenchBias,
@@ -46,6 +50,8 @@ impl Purpose {
         Purpose::EgoNoise,
         Purpose::WrenchNoise,
         Purpose::AudioNoise,
+        Purpose::Pose,
+        Purpose::Kitchen,
     ];
 
     /// The name that keys the purpose's stream. Renaming one changes that purpose's draws.
@@ -58,6 +64,8 @@ impl Purpose {
             Purpose::EgoNoise => "sensors.ego_noise",
             Purpose::WrenchNoise => "noise.wrench",
             Purpose::AudioNoise => "noise.audio",
+            Purpose::Pose => "food.pose",
+            Purpose::Kitchen => "kitchen",
         }
     }
 }

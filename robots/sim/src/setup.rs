@@ -183,12 +183,64 @@ pub struct BoardSetup {
     pub roughness: f64,
     /// Vibration modes of the board lying on the table.
     pub modes: Vec<Mode>,
+    /// Other boards of the same size an episode may lie on instead (a kitchen has more than one):
+    /// each episode draws one of this board and these, all equally likely.
+    #[serde(default)]
+    pub alternatives: Vec<BoardSurface>,
+    /// Per-episode relative spread of every mode frequency of the drawn board (±, e.g. 0.07 for
+    /// ±7 %): no two boards ring alike, and a board lies differently on the table each time.
+    #[serde(default)]
+    pub mode_spread: f64,
+}
+
+/// What sets a board's contact and sound apart, for the board's [`BoardSetup::alternatives`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename = "BoardSurface")]
+pub struct BoardSurface {
+    /// Material.
+    pub material: BoardMaterial,
+    /// Contact stiffness of a tool edge on the board (N/m).
+    pub stiffness: f64,
+    /// Contact damping ratio.
+    pub damping_ratio: f64,
+    /// Kinetic friction coefficient, steel on the board.
+    pub friction: f64,
+    /// Roughness gain of scraping noise.
+    pub roughness: f64,
+    /// Vibration modes of the board lying on the table.
+    pub modes: Vec<Mode>,
 }
 
 impl BoardSetup {
     /// Height of the top face (m).
     pub fn top(&self) -> f64 {
         self.center[2] + self.size[2]
+    }
+
+    /// This board's own surface (the first of the boards an episode draws from).
+    pub fn surface(&self) -> BoardSurface {
+        BoardSurface {
+            material: self.material,
+            stiffness: self.stiffness,
+            damping_ratio: self.damping_ratio,
+            friction: self.friction,
+            roughness: self.roughness,
+            modes: self.modes.clone(),
+        }
+    }
+
+    /// The board of this size with `surface` (the drawn board of an episode).
+    pub fn with_surface(&self, surface: BoardSurface) -> BoardSetup {
+        BoardSetup {
+            material: surface.material,
+            stiffness: surface.stiffness,
+            damping_ratio: surface.damping_ratio,
+            friction: surface.friction,
+            roughness: surface.roughness,
+            modes: surface.modes,
+            alternatives: Vec::new(),
+            ..self.clone()
+        }
     }
 }
 
@@ -225,8 +277,31 @@ pub struct MicSetup {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FoodPlacement {
-    /// World (x, y) of the food's centre on the board.
+    /// World (x, y) of the food's centre on the board, on average.
     pub center: [f64; 2],
+    /// Per-episode spread of the centre (±x, ±y, m): nobody puts a food down twice in one place.
+    /// A shift that would bring the free end within 4 cm of the board's +x edge is cut back, so that
+    /// the knife can always land on the board beyond the food.
+    #[serde(default)]
+    pub spread: [f64; 2],
+    /// Per-episode spread of the food's yaw about z (±degrees).
+    #[serde(default)]
+    pub yaw_deg: f64,
+}
+
+/// Kitchen background noise reaching the contact microphones: a steady rumble (fridge, extractor,
+/// traffic) and transients (a pot set down, cutlery), air- and table-borne, so tens of dB below
+/// what the parts they are glued to carry (`reference/cutting-physics.md` §3.6, §4).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename = "Background")]
+pub struct BackgroundSetup {
+    /// The steady noise's level (RMS, dBFS at a unit-gain microphone), drawn per episode in this
+    /// range.
+    pub level_dbfs: [f64; 2],
+    /// Mean rate of transients (per s).
+    pub events_per_s: f64,
+    /// Peak level of a transient (dBFS), drawn per transient in this range.
+    pub event_dbfs: [f64; 2],
 }
 
 /// The wrench-estimate model (see `reference/panda.md` §6).
@@ -347,6 +422,9 @@ pub struct SimSetup {
     pub mics: Vec<MicSetup>,
     /// Per-episode spread of microphone gains (dB).
     pub gain_spread_db: f64,
+    /// Kitchen background noise; none when `None`.
+    #[serde(default)]
+    pub background: Option<BackgroundSetup>,
     /// The wrench estimate.
     pub wrench: WrenchSetup,
     /// Motor noise.
@@ -469,55 +547,59 @@ impl SimSetup {
         for (i, (v, (lo, hi))) in b.size.iter().zip(BOARD_SIZE).enumerate() {
             range(&format!("board.size[{i}]"), *v, lo, hi, "m")?;
         }
-        range(
-            "board.stiffness",
-            b.stiffness,
-            BOARD_STIFFNESS.0,
-            BOARD_STIFFNESS.1,
-            "N/m",
-        )?;
-        range(
-            "board.damping_ratio",
-            b.damping_ratio,
-            BOARD_DAMPING.0,
-            BOARD_DAMPING.1,
-            "",
-        )?;
-        range("board.friction", b.friction, FRICTION.0, FRICTION.1, "")?;
-        range("board.roughness", b.roughness, GAIN.0, GAIN.1, "")?;
+        check_board_surface("board", &b.surface())?;
+        for (i, a) in b.alternatives.iter().enumerate() {
+            check_board_surface(&format!("board.alternatives[{i}]"), a)?;
+            check_modes(&format!("board.alternatives[{i}].modes"), &a.modes, nyquist)?;
+        }
+        range("board.mode_spread", b.mode_spread, 0.0, MODE_SPREAD, "")?;
         for (what, modes) in [
             ("knife.modes", &k.modes),
             ("tongs.modes", &t.modes),
             ("board.modes", &b.modes),
         ] {
-            if modes.len() > crate::audio::MAX_MODES {
-                return Err(format!(
-                    "{what} has {} modes; at most {} are synthesised",
-                    modes.len(),
-                    crate::audio::MAX_MODES
-                ));
-            }
-            for (i, m) in modes.iter().enumerate() {
-                let field = |f: &str| format!("{what}[{i}].{f}");
-                range(
-                    &field("hz"),
-                    m.hz,
-                    MODE_HZ_MIN,
-                    nyquist,
-                    "Hz (the Nyquist frequency of audio_rate)",
-                )?;
-                if m.hz >= nyquist {
-                    return Err(format!(
-                        "{} = {} Hz is not below the Nyquist frequency {nyquist} Hz",
-                        field("hz"),
-                        m.hz
-                    ));
-                }
-                range(&field("zeta"), m.zeta, ZETA.0, ZETA.1, "")?;
-                range(&field("gain"), m.gain, GAIN.0, GAIN.1, "")?;
-            }
+            check_modes(what, modes, nyquist)?;
         }
-        position2("food_placement.center", &self.food_placement.center)?;
+        let fp = &self.food_placement;
+        position2("food_placement.center", &fp.center)?;
+        for (i, v) in fp.spread.iter().enumerate() {
+            range(
+                &format!("food_placement.spread[{i}]"),
+                *v,
+                0.0,
+                PLACEMENT_SPREAD,
+                "m",
+            )?;
+        }
+        range("food_placement.yaw_deg", fp.yaw_deg, 0.0, MAX_YAW_DEG, "°")?;
+        if let Some(bg) = &self.background {
+            for (what, [lo, hi]) in [
+                ("background.level_dbfs", bg.level_dbfs),
+                ("background.event_dbfs", bg.event_dbfs),
+            ] {
+                range(
+                    &format!("{what}[0]"),
+                    lo,
+                    NOISE_FLOOR_DBFS.0,
+                    NOISE_FLOOR_DBFS.1,
+                    "dBFS",
+                )?;
+                range(
+                    &format!("{what}[1]"),
+                    hi,
+                    lo,
+                    NOISE_FLOOR_DBFS.1,
+                    "dBFS (and not below [0])",
+                )?;
+            }
+            range(
+                "background.events_per_s",
+                bg.events_per_s,
+                0.0,
+                MAX_EVENT_RATE,
+                "/s",
+            )?;
+        }
         self.check_mics(nyquist)?;
         range(
             "gain_spread_db",
@@ -952,6 +1034,14 @@ pub mod limits {
     pub const NOISE_FLOOR_DBFS: (f64, f64) = (-160.0, 0.0);
     /// Per-episode gain spread (dB).
     pub const GAIN_SPREAD_DB: (f64, f64) = (0.0, 20.0);
+    /// Relative spread of board mode frequencies.
+    pub const MODE_SPREAD: f64 = 0.5;
+    /// Spread of the food's position (m).
+    pub const PLACEMENT_SPREAD: f64 = 0.1;
+    /// Spread of the food's yaw (degrees).
+    pub const MAX_YAW_DEG: f64 = 45.0;
+    /// Rate of background transients (per s).
+    pub const MAX_EVENT_RATE: f64 = 100.0;
     /// Lowest wrench-estimate rate (Hz); the highest is the control rate.
     pub const WRENCH_RATE_MIN: f64 = 1.0;
     /// Lowest low-pass corner of the wrench estimate (Hz); the highest is half the control rate.
@@ -1013,6 +1103,63 @@ fn position(field: &str, v: &[f64; 3]) -> Result<(), String> {
             limits::MAX_POSITION,
             "m",
         )?;
+    }
+    Ok(())
+}
+
+/// A board's contact and surface numbers in their documented ranges, named under `what`.
+fn check_board_surface(what: &str, b: &BoardSurface) -> Result<(), String> {
+    use limits::*;
+    use sous_api::input::check_range as range;
+    let field = |f: &str| format!("{what}.{f}");
+    range(
+        &field("stiffness"),
+        b.stiffness,
+        BOARD_STIFFNESS.0,
+        BOARD_STIFFNESS.1,
+        "N/m",
+    )?;
+    range(
+        &field("damping_ratio"),
+        b.damping_ratio,
+        BOARD_DAMPING.0,
+        BOARD_DAMPING.1,
+        "",
+    )?;
+    range(&field("friction"), b.friction, FRICTION.0, FRICTION.1, "")?;
+    range(&field("roughness"), b.roughness, GAIN.0, GAIN.1, "")
+}
+
+/// At most [`crate::audio::MAX_MODES`] modes, each below the Nyquist frequency with its damping and
+/// gain in range.
+fn check_modes(what: &str, modes: &[Mode], nyquist: f64) -> Result<(), String> {
+    use limits::*;
+    use sous_api::input::check_range as range;
+    if modes.len() > crate::audio::MAX_MODES {
+        return Err(format!(
+            "{what} has {} modes; at most {} are synthesised",
+            modes.len(),
+            crate::audio::MAX_MODES
+        ));
+    }
+    for (i, m) in modes.iter().enumerate() {
+        let field = |f: &str| format!("{what}[{i}].{f}");
+        range(
+            &field("hz"),
+            m.hz,
+            MODE_HZ_MIN,
+            nyquist,
+            "Hz (the Nyquist frequency of audio_rate)",
+        )?;
+        if m.hz >= nyquist {
+            return Err(format!(
+                "{} = {} Hz is not below the Nyquist frequency {nyquist} Hz",
+                field("hz"),
+                m.hz
+            ));
+        }
+        range(&field("zeta"), m.zeta, ZETA.0, ZETA.1, "")?;
+        range(&field("gain"), m.gain, GAIN.0, GAIN.1, "")?;
     }
     Ok(())
 }

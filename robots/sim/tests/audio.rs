@@ -445,13 +445,36 @@ fn event_classes_sound_as_the_reference_says() {
 /// RMS of the knife-handle microphone over half a second of a crack that grows steadily through a
 /// crisp food, everything else quiet.
 fn crackle_rms(skin_e_star: f64, crack_e_star: f64, crack_toughness: f64, crack_rate: f64) -> f64 {
+    let x = crackle_samples(
+        skin_e_star,
+        crack_e_star,
+        crack_toughness,
+        crack_rate,
+        None,
+        1.0,
+        "knife_handle",
+    );
+    (x.iter().map(|v| v * v).sum::<f64>() / x.len().max(1) as f64).sqrt()
+}
+
+/// Half a second of microphone `mic` while a crack grows steadily through a food with the acoustics
+/// `food` (none: the engine's defaults), everything else quiet; `ego` scales both arms' motor noise.
+fn crackle_samples(
+    skin_e_star: f64,
+    crack_e_star: f64,
+    crack_toughness: f64,
+    crack_rate: f64,
+    food: Option<&sous_sim::audio::FoodAcoustics>,
+    ego: f64,
+    mic: &str,
+) -> Vec<f64> {
     use sous_sim::audio::{AcousticInput, AudioEngine};
     use sous_sim::cutting::KnifeReport;
     let setup = sous_sim::SimSetup::from_file(&common::setup_path()).expect("setup");
     let gains = vec![0.0; setup.mics.len()];
     let mut seed_rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(7);
     let noise = sous_sim::rng::Noise::from_rng(&mut seed_rng);
-    let mut engine = AudioEngine::new(&setup, &gains, [1.0, 1.0], noise);
+    let mut engine = AudioEngine::new(&setup, &gains, [ego, ego], food, None, noise);
     let input = AcousticInput {
         knife: KnifeReport {
             embedded: true,
@@ -469,21 +492,153 @@ fn crackle_rms(skin_e_star: f64, crack_e_star: f64, crack_toughness: f64, crack_
     let ch = setup
         .mics
         .iter()
-        .position(|m| m.name == "knife_handle")
-        .expect("knife mic");
+        .position(|m| m.name == mic)
+        .expect("the microphone");
     let n = setup.mics.len();
     let mut out = Vec::new();
-    let mut sum = 0.0;
-    let mut count = 0usize;
+    let mut samples = Vec::new();
     for _ in 0..500 {
         out.clear();
         engine.render(&input, 0.001, &mut out);
-        for frame in out.chunks(n) {
-            sum += f64::from(frame[ch]).powi(2);
-            count += 1;
-        }
+        samples.extend(out.chunks(n).map(|frame| f64::from(frame[ch])));
     }
-    (sum / count.max(1) as f64).sqrt()
+    samples
+}
+
+/// Spectral centroid (Hz) of `x` at 44.1 kHz, from the power of its first difference against its own.
+fn centroid_hz(x: &[f64]) -> f64 {
+    let d: f64 = x.windows(2).map(|w| (w[1] - w[0]).powi(2)).sum();
+    let e: f64 = x.iter().map(|v| v * v).sum();
+    44_100.0 / (2.0 * std::f64::consts::PI) * (d / e.max(1e-30)).sqrt()
+}
+
+/// Each fracture class sounds as the reference describes it: crisp tissue snaps in bright clicks,
+/// fibres give in lower, longer bursts, soft tissue tears dully and quietly; stiffer cell walls ring
+/// higher.
+#[test]
+fn fracture_classes_sound_apart() {
+    use sous_sim::audio::FoodAcoustics;
+    use sous_sim::food::Fracture;
+    let food = |fracture: Fracture, bar_speed: f64| FoodAcoustics {
+        modes: Vec::new(),
+        fracture,
+        bar_speed,
+        texture: 5e-6,
+    };
+    // The crackle's own centroid and level: its power and its difference's power over those of the
+    // same engine without a crack (the noise floor), without motor noise.
+    let powers = |x: &[f64]| {
+        let d: f64 = x.windows(2).map(|w| (w[1] - w[0]).powi(2)).sum();
+        let e: f64 = x.iter().map(|v| v * v).sum();
+        (d, e, x.len() as f64)
+    };
+    let sound = |f: &FoodAcoustics| {
+        let (dw, ew, n) = powers(&crackle_samples(
+            3e6,
+            3e6,
+            200.0,
+            2e-3,
+            Some(f),
+            0.0,
+            "knife_handle",
+        ));
+        let (d0, e0, _) = powers(&crackle_samples(
+            3e6,
+            3e6,
+            200.0,
+            0.0,
+            Some(f),
+            0.0,
+            "knife_handle",
+        ));
+        let (d, e) = ((dw - d0).max(0.0), (ew - e0).max(1e-30));
+        (
+            44_100.0 / (2.0 * std::f64::consts::PI) * (d / e).sqrt(),
+            (e / n).sqrt(),
+        )
+    };
+    let (crisp, crisp_rms) = sound(&food(Fracture::Crisp, 60.0));
+    let (fibrous, _) = sound(&food(Fracture::Fibrous, 60.0));
+    let (soft, soft_rms) = sound(&food(Fracture::Soft, 60.0));
+    let (stiff, _) = sound(&food(Fracture::Crisp, 300.0));
+    eprintln!(
+        "centroids: crisp {crisp:.0} Hz (stiff {stiff:.0}), fibrous {fibrous:.0}, soft {soft:.0}"
+    );
+    assert!(
+        crisp > 1.3 * fibrous && fibrous > 1.3 * soft,
+        "{crisp} {fibrous} {soft}"
+    );
+    assert!(stiff > 1.2 * crisp, "{stiff} vs {crisp}");
+    assert!(crisp_rms > 2.0 * soft_rms, "{crisp_rms} vs {soft_rms}");
+}
+
+/// The knife arm's vibration passes through the edge into a food the tongs hold, and the tong
+/// microphone hears it through the food's body modes: a food whose modes lie higher sounds higher.
+#[test]
+fn a_held_food_rings_its_body_modes_in_the_tongs() {
+    use sous_sim::audio::{AcousticInput, AudioEngine, FoodAcoustics};
+    use sous_sim::cutting::{KnifeReport, TongReport};
+    use sous_sim::food::Fracture;
+    use sous_sim::setup::Mode;
+    let pressing = |hz: Option<f64>| {
+        let setup = sous_sim::SimSetup::from_file(&common::setup_path()).expect("setup");
+        let gains = vec![0.0; setup.mics.len()];
+        let mut seed_rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(3);
+        let noise = sous_sim::rng::Noise::from_rng(&mut seed_rng);
+        let food = FoodAcoustics {
+            modes: hz.map_or(Vec::new(), |hz| {
+                vec![Mode {
+                    hz,
+                    zeta: 0.05,
+                    gain: 1.0,
+                }]
+            }),
+            fracture: Fracture::Crisp,
+            bar_speed: 60.0,
+            texture: 5e-6,
+        };
+        let mut engine = AudioEngine::new(&setup, &gains, [1.0, 1.0], Some(&food), None, noise);
+        let ch = setup
+            .mics
+            .iter()
+            .position(|m| m.name == "tong")
+            .expect("tong mic");
+        let n = setup.mics.len();
+        let input = AcousticInput {
+            knife: KnifeReport {
+                food_normal: 4.0,
+                ..Default::default()
+            },
+            tong: TongReport {
+                holding: true,
+                ..Default::default()
+            },
+            knife_arm_speed: 0.5,
+            food_e_star: 3e6,
+            food_loss: 0.1,
+            food_width: 0.05,
+            ..Default::default()
+        };
+        let (mut out, mut x) = (Vec::new(), Vec::new());
+        for _ in 0..300 {
+            out.clear();
+            engine.render(&input, 0.001, &mut out);
+            x.extend(out.chunks(n).map(|frame| f64::from(frame[ch])));
+        }
+        let rms = (x.iter().map(|v| v * v).sum::<f64>() / x.len() as f64).sqrt();
+        (centroid_hz(&x), rms)
+    };
+    let ((cl, low), (ch, high), (_, none)) = (
+        pressing(Some(300.0)),
+        pressing(Some(1500.0)),
+        pressing(None),
+    );
+    eprintln!(
+        "tong while the knife presses: 300 Hz body {cl:.0} Hz, 1500 Hz body {ch:.0} Hz; rms {low:.4} / {high:.4}, no body {none:.4}"
+    );
+    assert!(ch > 1.5 * cl, "{cl} vs {ch}");
+    // The motor's harmonics lie low: a low body mode rings loud with them.
+    assert!(low > 2.0 * none, "{low} vs {none}");
 }
 
 #[test]

@@ -364,7 +364,7 @@ fn hostile_setup_values_are_refused_naming_the_field() {
             "knife.modes[0].hz",
         ),
         (
-            "gain_spread_db: 3.0,",
+            "gain_spread_db: 6.0,",
             "gain_spread_db: -inf,".into(),
             "gain_spread_db",
         ),
@@ -457,6 +457,11 @@ fn assert_all_differ(a: &Nuisances, b: &Nuisances, what: &str) {
             "{what}: ego-noise level {k}"
         );
     }
+    assert_ne!(a.board.modes, b.board.modes, "{what}: the board's modes");
+    assert_ne!(
+        a.background_dbfs, b.background_dbfs,
+        "{what}: the background"
+    );
 }
 
 /// The nuisances keep the ranges they are drawn from.
@@ -480,6 +485,9 @@ fn assert_in_range(n: &Nuisances, setup: &SimSetup) {
     let spread = setup.gain_spread_db;
     assert!(n.mic_gains_db.iter().all(|g| g.abs() <= spread));
     assert!(n.ego_levels.iter().all(|l| (0.7..1.3).contains(l)));
+    let bg = setup.background.expect("the shipped setup has a kitchen");
+    let db = n.background_dbfs.expect("a background level");
+    assert!((bg.level_dbfs[0]..=bg.level_dbfs[1]).contains(&db), "{db}");
 }
 
 /// Foods whose files have the same fields (so the same number of draws) do not share the seed's
@@ -580,8 +588,8 @@ fn a_food_files_draws_do_not_shift_the_nuisances() {
     let foods = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../foods");
     let carrot = std::fs::read_to_string(foods.join("carrot.ron")).expect("carrot");
     let extra = carrot.replacen(
-        "toughness: (300, 200, 400),",
-        "toughness: (300, 200, 400),\n        rind_toughness: Some((300, 200, 400)),",
+        "toughness: (300, 200, 429),",
+        "toughness: (300, 200, 429),\n        rind_toughness: Some((300, 200, 400)),",
         1,
     );
     assert_ne!(extra, carrot);
@@ -613,4 +621,135 @@ fn a_food_files_draws_do_not_shift_the_nuisances() {
         assert_ne!(a.friction, b.friction, "seed {seed}");
     }
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// Each episode lies on one of the setup's boards, its modes shifted within the setup's spread, and
+/// the food lies shifted and turned within the placement's spread, its free end off the board's edge.
+#[test]
+fn boards_and_placements_vary_by_episode_within_their_spreads() {
+    use sous_sim::setup::BoardMaterial;
+    let mut seen = Vec::new();
+    let mut shifts = Vec::new();
+    for seed in 1..=24 {
+        let s = sim("watermelon", seed, false);
+        let setup = s.setup().clone();
+        let n = s.nuisances();
+        // The setup a backend keeps is the drawn board's; the shipped file names all three.
+        let shipped = SimSetup::from_file(&setup_path()).expect("setup");
+        let board = &shipped.board;
+        let listed: Vec<_> = std::iter::once(board.surface())
+            .chain(board.alternatives.iter().cloned())
+            .collect();
+        let own = listed
+            .iter()
+            .find(|b| b.material == n.board.material)
+            .expect("one of the setup's boards");
+        for (drawn, listed) in n.board.modes.iter().zip(&own.modes) {
+            let r = drawn.hz / listed.hz;
+            assert!((r - 1.0).abs() <= board.mode_spread + 1e-12, "{r}");
+            assert_ne!(r, 1.0);
+        }
+        assert_eq!(setup.board.modes, n.board.modes);
+        if !seen.contains(&n.board.material) {
+            seen.push(n.board.material);
+        }
+        let [dx, dy, yaw] = n.food_pose;
+        let fp = shipped.food_placement;
+        assert!(dx <= fp.spread[0] && dy.abs() <= fp.spread[1], "{dx} {dy}");
+        assert!(yaw.abs() <= fp.yaw_deg.to_radians(), "{yaw}");
+        let f = s.food_state().expect("food").food;
+        let edge = board.center[0] + board.size[0] / 2.0;
+        assert!(
+            f.x_max <= edge - 0.04 + 1e-12,
+            "free end {} too near the edge",
+            f.x_max
+        );
+        assert_eq!(f.y, fp.center[1] + dy);
+        assert_eq!(f.yaw, yaw);
+        shifts.push((dx, dy));
+    }
+    for m in [
+        BoardMaterial::Hardwood,
+        BoardMaterial::Hdpe,
+        BoardMaterial::Bamboo,
+    ] {
+        assert!(seen.contains(&m), "{m:?} never drawn in 24 episodes");
+    }
+    shifts.sort_by(|a, b| a.partial_cmp(b).expect("finite"));
+    shifts.dedup();
+    assert_eq!(shifts.len(), 24, "every episode puts the food elsewhere");
+}
+
+/// An instance draws every material value within its file's range, crispness, loss factor and
+/// roughness included, and two seeds draw different ones.
+#[test]
+fn instances_vary_in_every_material_value() {
+    let lib = FoodLibrary::new(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../foods"));
+    let spec = lib.load("cucumber").expect("cucumber");
+    let m = &spec.material;
+    let within = |v: f64, r: sous_sim::food::Range| v >= r.1 - 1e-12 && v <= r.2 + 1e-12;
+    let mut draws = Vec::new();
+    for seed in 1..=8 {
+        let f = sim("cucumber", seed, false)
+            .food_state()
+            .expect("food")
+            .food;
+        assert!(within(f.crispness, m.crispness), "{}", f.crispness);
+        assert!(within(f.loss_factor, m.loss_factor), "{}", f.loss_factor);
+        assert!(
+            within(f.skin_roughness, m.skin_roughness),
+            "{}",
+            f.skin_roughness
+        );
+        assert!(within(f.toughness, m.toughness), "{}", f.toughness);
+        draws.push([
+            f.crispness,
+            f.loss_factor,
+            f.skin_roughness,
+            f.toughness,
+            f.e_star,
+        ]);
+    }
+    for k in 0..5 {
+        let (lo, hi) = draws.iter().fold((f64::MAX, f64::MIN), |(lo, hi), d| {
+            (lo.min(d[k]), hi.max(d[k]))
+        });
+        // The literature's 20–30 % (cutting-physics.md §4): eight draws span well over 15 %.
+        assert!(hi / lo > 1.15, "value {k} spans {lo}..{hi}");
+    }
+}
+
+/// The body modes follow the physics: a stiffer flesh rings higher, the damping is half the loss
+/// factor (a hollow shell's less), a long food adds its bending modes.
+#[test]
+fn body_modes_follow_stiffness_shape_and_hollowness() {
+    let food = |name: &str| sim(name, 1, false).food_state().expect("food").food;
+    let top = |m: &[sous_sim::setup::Mode]| m.iter().map(|m| m.hz).fold(0.0, f64::max);
+    let (carrot, tomato, pepper) = (food("carrot"), food("tomato"), food("bell_pepper"));
+    let (cm, tm, pm) = (
+        carrot.body_modes(),
+        tomato.body_modes(),
+        pepper.body_modes(),
+    );
+    assert!(carrot.bar_speed > 2.0 * tomato.bar_speed);
+    assert!(top(&cm) > 3.0 * top(&tm), "{cm:?} {tm:?}");
+    // A carrot is long: two bending modes besides the three spheroidal ones; a tomato is round.
+    assert_eq!((cm.len(), tm.len()), (5, 3));
+    for (f, modes) in [(&carrot, &cm), (&tomato, &tm)] {
+        assert!(
+            modes
+                .iter()
+                .all(|m| (m.zeta - 0.5 * f.loss_factor).abs() < 1e-12)
+        );
+    }
+    assert!(pm.iter().all(|m| m.zeta < 0.5 * pepper.loss_factor));
+    // Twice the bar speed, every mode twice as high.
+    let mut stiffer = carrot.clone();
+    stiffer.bar_speed *= 2.0;
+    for (a, b) in cm.iter().zip(stiffer.body_modes()) {
+        assert!(
+            (b.hz / a.hz - 2.0).abs() < 1e-9 || b.hz == 8000.0,
+            "{a:?} {b:?}"
+        );
+    }
 }
