@@ -307,8 +307,8 @@ impl FoodFile {
 
     /// Checks every value against its documented range ([`limits`], `docs/inputs.md`): each range
     /// `(default, min, max)` finite with `min <= default <= max` inside its field's range (a food
-    /// between 5 mm and 0.5 m, for instance), Poisson's ratio in [0, 0.5), crispness in [0, 1], loss
-    /// factor in (0, 1], φ in 0..=10 cm, the name a plain class name. The message names the field.
+    /// between 5 mm and 0.5 m, for instance), Poisson's ratio in [0, 0.499], crispness in [0, 1], loss
+    /// factor in [0.001, 1], φ in 0..=10 cm, the name a plain class name. The message names the field.
     pub fn validate(&self, path: &Path) -> Result<(), FoodError> {
         self.check().map_err(|message| FoodError::Invalid {
             path: path.to_path_buf(),
@@ -586,6 +586,25 @@ mod tests {
         food.material.poisson = Range::fixed(0.3);
         food.dmp.phi_x = f64::NAN;
         assert!(food.validate(&path).is_err());
+    }
+
+    /// A range may be written as one number, for a value that does not vary; two numbers are neither
+    /// form.
+    #[test]
+    fn a_single_number_is_a_fixed_range() {
+        let path = foods_dir().join("cucumber.ron");
+        let text = std::fs::read_to_string(&path).expect("cucumber");
+        let from = "poisson: (0.37, 0.34, 0.4)";
+        assert!(text.contains(from));
+        let fixed =
+            FoodFile::from_str(&text.replacen(from, "poisson: 0.3", 1), &path).expect("fixed");
+        assert_eq!(fixed.material.poisson, Range::fixed(0.3));
+        let e = FoodFile::from_str(&text.replacen(from, "poisson: (0.3, 0.2)", 1), &path)
+            .expect_err("two numbers");
+        assert!(matches!(e, FoodError::Syntax { .. }), "{e}");
+        let e = FoodFile::from_str(&text.replacen(from, "poisson: 0.6", 1), &path)
+            .expect_err("out of range");
+        assert!(e.to_string().contains("material.poisson"), "{e}");
     }
 
     /// Every number must be finite and in its documented range; RON's `NaN` and `inf` literals

@@ -32,8 +32,9 @@ const MODE_SCALE: f64 = 0.02;
 const CRACKLE_SCALE: f64 = 0.1;
 /// Scraping excitation scale [est].
 const SCRAPE_SCALE: f64 = 0.06;
-/// Share of the knife's motor vibration that a firm contact passes into the food [est].
-const KNIFE_TO_FOOD: f64 = 0.15;
+/// Share of the knife's motor vibration that reaches the tongs through a firm contact and the food,
+/// at the food's strongest resonance [est]: a passive path passes at most what drives it.
+const KNIFE_TO_FOOD: f64 = 0.5;
 /// Length of the under-board delay line: delays are shorter than it.
 const RING: usize = 128;
 /// The longest under-board delay (frames).
@@ -552,8 +553,8 @@ pub struct AcousticInput {
 /// What the food brings to the sound for a whole episode.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FoodAcoustics {
-    /// The food's own body modes, excited by hits, fracture and scraping, heard through the tongs
-    /// that hold it, the knife in it and the board under it.
+    /// The food's own body modes, excited by hits, fracture, scraping and the knife's vibration,
+    /// heard through the tongs that hold it and the board under it.
     pub modes: Vec<Mode>,
     /// How it breaks, which shapes each fracture burst.
     pub fracture: Fracture,
@@ -579,10 +580,9 @@ pub struct BackgroundNoise {
 /// decaying oscillation; bursts may come in clusters.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct BurstShape {
-    /// Per-frame rotation of the burst's phasor, its decay included.
+    /// Per-frame rotation of the burst's phasor, its decay included: a burst rings down with its
+    /// time constant.
     rot: (f64, f64),
-    /// Frames a burst lasts: at least `.0`, plus up to `.1` more.
-    len: (usize, usize),
     /// Bursts that follow one in a cluster: at least `.0`, plus up to `.1` more (none when both 0).
     cluster: (usize, usize),
     /// Mean frames between the bursts of a cluster.
@@ -610,24 +610,21 @@ impl BurstShape {
         match fracture {
             Fracture::Crisp => BurstShape {
                 rot: crisp,
-                len: (4, 6),
                 cluster: (0, 0),
                 cluster_gap: 1.0,
                 gain: level(crisp),
             },
             Fracture::Layered => BurstShape {
                 rot: crisp,
-                len: (4, 6),
                 // 3–10 bursts within 5–20 ms as each layer gives.
                 cluster: (2, 7),
-                cluster_gap: 1.5e-3 * fs,
+                cluster_gap: 2e-3 * fs,
                 gain: level(crisp),
             },
             Fracture::Fibrous => {
                 let r = rot((600.0 * stiff).clamp(500.0, 4000.0), 6e-4);
                 BurstShape {
                     rot: r,
-                    len: ((2e-3 * fs) as usize, (1e-3 * fs) as usize),
                     // A string gives in a run of a few snaps.
                     cluster: (1, 4),
                     cluster_gap: 3e-3 * fs,
@@ -638,10 +635,9 @@ impl BurstShape {
                 let r = rot((150.0 * stiff).clamp(60.0, 800.0), 2e-3);
                 BurstShape {
                     rot: r,
-                    len: ((6e-3 * fs) as usize, (2e-3 * fs) as usize),
                     cluster: (0, 0),
                     cluster_gap: 1.0,
-                    gain: 0.03 * level(r),
+                    gain: 0.005 * level(r),
                 }
             }
         }
@@ -658,8 +654,7 @@ struct Crackle {
     amp: f64,
     wait: f64,
     shape: BurstShape,
-    burst_left: usize,
-    /// The running burst's phasor.
+    /// The ringing bursts' phasor.
     re: f64,
     im: f64,
     /// Bursts still to come in the running cluster.
@@ -677,7 +672,6 @@ impl Crackle {
             amp: 0.0,
             wait: 1.0,
             shape,
-            burst_left: 0,
             re: 0.0,
             im: 0.0,
             cluster_left: 0,
@@ -686,7 +680,11 @@ impl Crackle {
     }
 
     fn active(&self) -> bool {
-        self.rate > 0.0 || self.burst_left > 0 || self.cluster_left > 0 || self.last != 0.0
+        self.rate > 0.0
+            || self.cluster_left > 0
+            || self.re != 0.0
+            || self.im != 0.0
+            || self.last != 0.0
     }
 
     #[inline]
@@ -697,17 +695,16 @@ impl Crackle {
         d
     }
 
-    /// The bursts' phasor, one frame on.
+    /// The bursts' phasor, one frame on: what rings decays, and a new burst adds to it in sine
+    /// phase, so that no burst starts or ends with a step.
     #[inline]
     fn phasor(&mut self, rng: &mut Noise) -> f64 {
-        if self.burst_left > 0 {
-            self.burst_left -= 1;
+        if self.re != 0.0 || self.im != 0.0 {
             let (c, s) = self.shape.rot;
             (self.re, self.im) = (self.re * c - self.im * s, self.re * s + self.im * c);
-            return self.re;
         }
         if self.rate <= 0.0 && self.cluster_left == 0 {
-            return 0.0;
+            return self.re;
         }
         self.wait -= if self.cluster_left > 0 {
             1.0 / self.shape.cluster_gap
@@ -715,7 +712,7 @@ impl Crackle {
             self.step
         };
         if self.wait > 0.0 {
-            return 0.0;
+            return self.re;
         }
         self.wait = rng.exponential();
         // Power-law amplitudes p(A) ∝ A^-1.75 over two decades.
@@ -724,26 +721,24 @@ impl Crackle {
             .powf(-1.0 / 0.75)
             .min(100.0)
             * 0.01;
-        let (l0, l1) = self.shape.len;
-        self.burst_left = l0 + (rng.uniform() * l1 as f64) as usize;
         let sign = if rng.uniform() < 0.5 { 1.0 } else { -1.0 };
-        // In sine phase: the burst starts from rest, without a step.
-        self.re = 0.0;
-        self.im = self.amp * a * 10.0 * self.shape.gain * sign;
+        self.im += self.amp * a * 10.0 * self.shape.gain * sign;
         let (c0, c1) = self.shape.cluster;
         if self.cluster_left > 0 {
             self.cluster_left -= 1;
         } else if c0 + c1 > 0 {
-            self.cluster_left = c0 + (rng.uniform() * c1 as f64) as usize;
+            self.cluster_left = c0 + (rng.uniform() * (c1 + 1) as f64) as usize;
         }
         self.re
     }
 }
 
-/// Kitchen background: a low-passed rumble and transients that ring a random frequency.
-#[derive(Debug, Clone, Copy)]
+/// Kitchen background: a low-passed rumble and transients that ring a random frequency, from a
+/// noise stream of its own (the kitchen does not shift the other sounds' draws).
+#[derive(Debug, Clone)]
 struct Background {
     noise: BackgroundNoise,
+    rng: Noise,
     /// The rumble's low-pass state and coefficient.
     lp: f64,
     lp_coef: f64,
@@ -758,9 +753,10 @@ struct Background {
 }
 
 impl Background {
-    fn new(noise: BackgroundNoise, fs: f64) -> Background {
+    fn new(noise: BackgroundNoise, rng: Noise, fs: f64) -> Background {
         Background {
             noise,
+            rng,
             lp: 0.0,
             // [est] A kitchen's rumble sits below a few hundred Hz.
             lp_coef: 1.0 - (-2.0 * PI * 300.0 / fs).exp(),
@@ -774,10 +770,11 @@ impl Background {
     }
 
     #[inline]
-    fn tick(&mut self, rng: &mut Noise) -> f64 {
+    fn tick(&mut self) -> f64 {
         let fs = self.fs;
-        // The one-pole's output has RMS √(coef/2) of its unit-variance input's; the draw is uniform
-        // in [-1, 1) (RMS 1/√3).
+        let rng = &mut self.rng;
+        // A one-pole low-pass y += a·(x − y) of white noise keeps a/(2 − a) of its power; the draw
+        // is uniform in [-1, 1) (power 1/3).
         self.lp += (rng.signed() - self.lp) * self.lp_coef;
         if self.step > 0.0 {
             self.wait -= self.step;
@@ -785,20 +782,22 @@ impl Background {
                 self.wait = rng.exponential();
                 let [lo, hi] = self.noise.event_peak;
                 let peak = lo * (hi / lo.max(1e-12)).powf(rng.uniform());
-                // [est] Something set down or dropped: a ring between 200 Hz and 5 kHz that dies in
-                // 10–80 ms.
-                let hz = 200.0 * 25f64.powf(rng.uniform());
+                // [est] Something set down or dropped: a ring between 200 Hz and 5 kHz (below the
+                // Nyquist frequency) that dies in 10–80 ms.
+                let hz = (200.0 * 25f64.powf(rng.uniform())).min(0.45 * fs);
                 let tau = 0.01 + 0.07 * rng.uniform();
                 let w = 2.0 * PI * hz / fs;
                 let r = (-1.0 / (tau * fs)).exp();
+                // A new ring takes over the phasor's rotation and adds to what still rings, in sine
+                // phase: no step.
                 self.rot = (r * w.cos(), r * w.sin());
-                self.re = 0.0;
-                self.im = peak;
+                self.im += peak;
             }
         }
         let (c, s) = self.rot;
         (self.re, self.im) = (self.re * c - self.im * s, self.re * s + self.im * c);
-        self.noise.level * self.lp * (6.0 / self.lp_coef).sqrt() + self.im
+        let a = self.lp_coef;
+        self.noise.level * self.lp * (3.0 * (2.0 - a) / a).sqrt() + self.re
     }
 }
 
@@ -890,7 +889,7 @@ impl Excitation {
         let (mut mains_c, mut mains_s) = (self.mains_c, self.mains_s);
         let (mains_rc, mains_rs) = (self.mains_rc, self.mains_rs);
         let mut ego = EgoPair::load([&self.ego_knife, &self.ego_tong]);
-        let mut background = self.background;
+        let mut background = self.background.take();
         let mut r = rng.clone();
         #[allow(
             clippy::needless_range_loop,
@@ -944,7 +943,7 @@ impl Excitation {
             // One draw gives the four noise-floor values of this frame.
             sc.noise[i] = noise_floor(r.next_u64());
             if let Some(bg) = background.as_mut() {
-                sc.background[i] = bg.tick(&mut r);
+                sc.background[i] = bg.tick();
             }
         }
         *rng = r;
@@ -972,6 +971,10 @@ pub struct AudioEngine {
     food_bank: usize,
     /// Correlation length of the food's skin (m), for its scraping noise.
     food_texture: f64,
+    /// The drive that gives the food bank a steady-state gain of one at its strongest mode: a
+    /// resonator with unit impulse response rings 1/(2ζω) times louder under a steady tone at its
+    /// frequency than the tone (ω in radians per frame).
+    food_steady_gain: f64,
     knife_embedded_zeta: f64,
     tong_grip_zeta: f64,
     board_k: f64,
@@ -993,13 +996,13 @@ pub struct AudioEngine {
 impl AudioEngine {
     /// The engine of `setup`'s microphones; `gains_db` are this episode's per-channel gain offsets,
     /// `food` what the episode's food brings to the sound (none on an empty board), `background`
-    /// the kitchen's noise.
+    /// the kitchen's noise with its own noise stream.
     pub fn new(
         setup: &SimSetup,
         gains_db: &[f64],
         ego_levels: [f64; 2],
         food: Option<&FoodAcoustics>,
-        background: Option<BackgroundNoise>,
+        background: Option<(BackgroundNoise, Noise)>,
         rng: Noise,
     ) -> AudioEngine {
         let fs = setup.audio_rate;
@@ -1038,7 +1041,17 @@ impl AudioEngine {
         }
         let n_board = banks.len() - BOARD_BANK;
         let food_bank = banks.len();
-        banks.push(ModalBank::new(food.map_or(&[], |f| &f.modes[..]), fs));
+        // A small, stiff food's modes can lie above what a low audio rate carries.
+        let food_modes: Vec<Mode> = food.map_or(Vec::new(), |f| {
+            f.modes
+                .iter()
+                .map(|m| Mode {
+                    hz: m.hz.min(0.45 * fs),
+                    ..*m
+                })
+                .collect()
+        });
+        banks.push(ModalBank::new(&food_modes, fs));
         banks.resize(banks.len().next_multiple_of(4), ModalBank::new(&[], fs));
         fronts.resize(fronts.len().next_multiple_of(4), FrontEnd::default());
         let w_mains = 2.0 * PI * 60.0 / fs;
@@ -1068,6 +1081,13 @@ impl AudioEngine {
             board_quiet_frames: 0,
             food_bank,
             food_texture: food.map_or(5e-6, |f| f.texture),
+            food_steady_gain: food.map_or(0.0, |_| {
+                let peak = food_modes
+                    .iter()
+                    .map(|m| m.gain / (2.0 * m.zeta * 2.0 * PI * m.hz / fs))
+                    .fold(0.0, f64::max);
+                if peak > 0.0 { 1.0 / peak } else { 0.0 }
+            }),
             board_delay: vec![0; n_board],
             board_gain: vec![1.0; n_board],
             exc: Excitation {
@@ -1090,7 +1110,7 @@ impl AudioEngine {
                 food_lp_coef: 0.5,
                 tong_coupling: 0.05,
                 knife_to_food: (0.0, 0.0),
-                background: background.map(|b| Background::new(b, fs)),
+                background: background.map(|(b, rng)| Background::new(b, rng, fs)),
                 ego_knife: EgoNoise::new(&setup.ego_noise, ego_levels[0]),
                 ego_tong: EgoNoise::new(&setup.ego_noise, ego_levels[1]),
                 mains_c: 1.0,
@@ -1248,8 +1268,9 @@ impl AudioEngine {
                     {
                         *x = ky + 0.05 * kx + c + e.lanes()[0];
                     }
-                    // The food's body reaches the handle through the crackle and the pulses above:
-                    // its modes, which the knife's own vibration drives, would hear the knife twice.
+                    // The background, air-borne to the handle. (The food's body is not added here:
+                    // the handle hears the food through the crackle and the pulses above, and the
+                    // body's modes, which the knife's own vibration drives, would hear it twice.)
                     for (x, g) in sc.chan_x[ch / 4][..len].iter_mut().zip(&sc.background) {
                         x.lanes_mut()[ch % 4] += 0.3 * g;
                     }
@@ -1378,10 +1399,11 @@ impl AudioEngine {
         self.exc.knife_scrape.1 = (skin + flank) * SCRAPE_SCALE / fs * 1e3;
         // [est] The edge passes more of the blade's vibration the harder it presses, up to a few
         // newtons, and all of it once embedded.
+        let to_food = KNIFE_TO_FOOD * self.food_steady_gain;
         self.exc.knife_to_food.1 = if k.embedded || k.side {
-            KNIFE_TO_FOOD
+            to_food
         } else if k.food_normal > 0.0 {
-            KNIFE_TO_FOOD * (k.food_normal / 4.0).min(1.0).sqrt()
+            to_food * (k.food_normal / 4.0).min(1.0).sqrt()
         } else {
             0.0
         };
@@ -1441,8 +1463,12 @@ impl AudioEngine {
         tiny(&mut self.exc.food_lp);
         tiny(&mut self.exc.scrape_lp_k);
         tiny(&mut self.exc.scrape_lp_b);
-        tiny(&mut self.exc.crackle.re);
-        tiny(&mut self.exc.crackle.im);
+        // A burst rung down far below the 16-bit step is over (the banks it drives may rest).
+        let c = &mut self.exc.crackle;
+        if c.re.abs() + c.im.abs() < 1e-9 {
+            (c.re, c.im) = (0.0, 0.0);
+        }
+        tiny(&mut c.last);
         if let Some(bg) = self.exc.background.as_mut() {
             tiny(&mut bg.re);
             tiny(&mut bg.im);

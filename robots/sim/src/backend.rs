@@ -178,18 +178,11 @@ impl SimBackend {
         // purpose: a food file's draws do not shift the sensors', and foods do not share nuisances.
         let key = food_name.as_deref().unwrap_or("");
         let rng = |purpose: Purpose| stream(options.seed, key, purpose);
-        // The board of this episode: one of the setup's, its modes shifted.
+        // The board of this episode (one of the setup's, its modes shifted) and the kitchen's
+        // background level; the mode shifts come last, as many as the drawn board has.
         let mut kitchen = rng(Purpose::Kitchen);
         let boards = 1 + setup.board.alternatives.len();
         let pick = ((kitchen.random::<f64>() * boards as f64) as usize).min(boards - 1);
-        let mut surface = match pick {
-            0 => setup.board.surface(),
-            i => setup.board.alternatives[i - 1].clone(),
-        };
-        for m in &mut surface.modes {
-            m.hz *= 1.0 + setup.board.mode_spread * (2.0 * kitchen.random::<f64>() - 1.0);
-        }
-        setup.board = setup.board.with_surface(surface);
         let background = setup.background.map(|b| {
             let [lo, hi] = b.level_dbfs;
             let db = lo + (hi - lo) * kitchen.random::<f64>();
@@ -203,6 +196,14 @@ impl SimBackend {
                 },
             )
         });
+        let mut surface = match pick {
+            0 => setup.board.surface(),
+            i => setup.board.alternatives[i - 1].clone(),
+        };
+        for m in &mut surface.modes {
+            m.hz *= 1.0 + setup.board.mode_spread * (2.0 * kitchen.random::<f64>() - 1.0);
+        }
+        setup.board = setup.board.with_surface(surface);
         // Where the food lies this time: shifted and turned, its free end kept off the board's edge.
         let fp = setup.food_placement;
         let mut pose_rng = rng(Purpose::Pose);
@@ -276,7 +277,7 @@ impl SimBackend {
                 &gains,
                 ego,
                 food_sound.as_ref(),
-                background.map(|b| b.1),
+                background.map(|b| (b.1, Noise::from_rng(&mut rng(Purpose::BackgroundNoise)))),
                 audio_rng,
             ))
         };
@@ -316,7 +317,8 @@ impl SimBackend {
         })
     }
 
-    /// The setup this simulator was built from.
+    /// The setup this simulator was built from, with the board this episode drew in place of the
+    /// setup's boards (no alternatives, its modes already shifted).
     pub fn setup(&self) -> &SimSetup {
         &self.setup
     }

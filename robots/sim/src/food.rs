@@ -231,7 +231,8 @@ pub struct FoodInstance {
     pub fracture: Fracture,
     /// Correlation length of the skin's surface profile (m).
     pub texture: f64,
-    /// Yaw of the food's axis from world x (rad): a cut across x meets a section wider by 1/cos.
+    /// Yaw of the food's axis from world x (rad): a cut across x meets a wider section (see
+    /// `yaw_widening`).
     pub yaw: f64,
     /// Membrane tension (N/m).
     pub membrane_tension: f64,
@@ -376,11 +377,24 @@ impl FoodInstance {
         }
         Some(Section {
             zc,
-            half_w: half_w / self.yaw.cos().max(0.5),
+            half_w: half_w * self.yaw_widening(),
             half_h,
             rect,
             wall: self.wall,
         })
+    }
+
+    /// How much wider a cut across world x finds the food for its yaw: 1/cos for a prism (a
+    /// cylinder, cone or block cut obliquely), the width of the turned ellipse through its centre
+    /// for an ellipsoid (none for a sphere).
+    fn yaw_widening(&self) -> f64 {
+        let (s, c) = self.yaw.sin_cos();
+        match self.shape {
+            DrawnShape::Ellipsoid { a, b, .. } => {
+                1.0 / (b * ((s / a).powi(2) + (c / b).powi(2)).sqrt()).max(1e-9)
+            }
+            _ => 1.0 / c.max(0.5),
+        }
     }
 
     /// Slope of the top along x at world x (dz/dx), by central difference.

@@ -36,13 +36,15 @@ pub enum Purpose {
     AudioNoise,
     /// Where the food lies on the board: its shift and yaw.
     Pose,
-    /// The kitchen: which board, its mode frequencies, the background noise's level.
+    /// The kitchen: which board, the background noise's level, the board's mode frequencies.
     Kitchen,
+    /// The per-sample noise generator of the kitchen's background.
+    BackgroundNoise,
 }
 
 impl Purpose {
     /// Every purpose.
-    pub const ALL: [Purpose; 9] = [
+    pub const ALL: [Purpose; 10] = [
         Purpose::Food,
         Purpose::Knife,
         Purpose::WrenchBias,
@@ -52,6 +54,7 @@ impl Purpose {
         Purpose::AudioNoise,
         Purpose::Pose,
         Purpose::Kitchen,
+        Purpose::BackgroundNoise,
     ];
 
     /// The name that keys the purpose's stream. Renaming one changes that purpose's draws.
@@ -66,6 +69,7 @@ impl Purpose {
             Purpose::AudioNoise => "noise.audio",
             Purpose::Pose => "food.pose",
             Purpose::Kitchen => "kitchen",
+            Purpose::BackgroundNoise => "noise.background",
         }
     }
 }

@@ -229,7 +229,8 @@ impl BoardSetup {
         }
     }
 
-    /// The board of this size with `surface` (the drawn board of an episode).
+    /// The board of this size with `surface` and nothing left to draw (the drawn board of an
+    /// episode: no alternatives, no mode spread).
     pub fn with_surface(&self, surface: BoardSurface) -> BoardSetup {
         BoardSetup {
             material: surface.material,
@@ -239,6 +240,7 @@ impl BoardSetup {
             roughness: surface.roughness,
             modes: surface.modes,
             alternatives: Vec::new(),
+            mode_spread: 0.0,
             ..self.clone()
         }
     }
@@ -280,8 +282,8 @@ pub struct FoodPlacement {
     /// World (x, y) of the food's centre on the board, on average.
     pub center: [f64; 2],
     /// Per-episode spread of the centre (±x, ±y, m): nobody puts a food down twice in one place.
-    /// A shift that would bring the free end within 4 cm of the board's +x edge is cut back, so that
-    /// the knife can always land on the board beyond the food.
+    /// A food whose free end would lie within 4 cm of the board's +x edge (shifted there, or a long
+    /// instance) is moved back along x, so that the knife can always land on the board beyond it.
     #[serde(default)]
     pub spread: [f64; 2],
     /// Per-episode spread of the food's yaw about z (±degrees).
@@ -553,6 +555,24 @@ impl SimSetup {
             check_modes(&format!("board.alternatives[{i}].modes"), &a.modes, nyquist)?;
         }
         range("board.mode_spread", b.mode_spread, 0.0, MODE_SPREAD, "")?;
+        // Shifted up by the spread, every board mode must stay below the Nyquist frequency.
+        let boards = std::iter::once(("board".to_string(), &b.modes)).chain(
+            b.alternatives
+                .iter()
+                .enumerate()
+                .map(|(i, a)| (format!("board.alternatives[{i}]"), &a.modes)),
+        );
+        for (what, modes) in boards {
+            if let Some(m) = modes
+                .iter()
+                .find(|m| m.hz * (1.0 + b.mode_spread) >= nyquist)
+            {
+                return Err(format!(
+                    "{what}: a mode at {} Hz shifted by board.mode_spread = {} reaches the Nyquist frequency {nyquist} Hz",
+                    m.hz, b.mode_spread
+                ));
+            }
+        }
         for (what, modes) in [
             ("knife.modes", &k.modes),
             ("tongs.modes", &t.modes),

@@ -4,7 +4,6 @@
 
 mod common;
 
-use common::sim;
 use nalgebra::{Isometry3, Vector3};
 use sous_api::{ArmCommand, Backend, ContactState, Observation};
 use sous_sim::SimBackend;
@@ -124,6 +123,65 @@ struct Events {
 
 fn knife_start(s: &SimBackend) -> Vector3<f64> {
     s.tool_pose(s.knife_arm()).expect("pose").translation.vector
+}
+
+/// The shipped setup without its kitchen background: the listening test compares the event classes
+/// with each other in fixed windows, where a kitchen transient would land by chance
+/// (`the_kitchen_is_heard_most_under_the_board` hears the background on its own).
+fn sim(food: &str, seed: u64, audio: bool) -> sous_sim::SimBackend {
+    let mut setup = sous_sim::SimSetup::from_file(&common::setup_path()).expect("setup");
+    setup.background = None;
+    let dir = common::setup_path()
+        .parent()
+        .expect("the setup's folder")
+        .to_path_buf();
+    let options = sous_sim::SimOptions {
+        seed,
+        food: Some(food.into()),
+        no_audio: !audio,
+        ..Default::default()
+    };
+    sous_sim::SimBackend::new(setup, &dir, &options).expect("the repository's setup builds")
+}
+
+/// The kitchen's background reaches every microphone, the under-board ones most: the same empty-board
+/// episode with and without it, the knife held still.
+#[test]
+fn the_kitchen_is_heard_most_under_the_board() {
+    let run = |kitchen: bool| {
+        let mut setup = sous_sim::SimSetup::from_file(&common::setup_path()).expect("setup");
+        if !kitchen {
+            setup.background = None;
+        }
+        let bg = setup.background;
+        let dir = common::setup_path().parent().expect("folder").to_path_buf();
+        let options = sous_sim::SimOptions {
+            seed: 5,
+            empty_board: true,
+            ..Default::default()
+        };
+        let s = sous_sim::SimBackend::new(setup, &dir, &options).expect("builds");
+        let start = knife_start(&s);
+        let take = stage(s, 4.0, |_, _| (start, 600.0));
+        let rms = take
+            .channels
+            .iter()
+            .map(|x| (x.iter().map(|v| f64::from(*v).powi(2)).sum::<f64>() / x.len() as f64).sqrt())
+            .collect::<Vec<_>>();
+        (rms, bg)
+    };
+    let ((with, bg), (without, _)) = (run(true), run(false));
+    let bg = bg.expect("the shipped setup has a kitchen");
+    assert!(bg.events_per_s > 0.0);
+    eprintln!("4 s at rest, RMS with the kitchen {with:?}, without {without:?}");
+    for (ch, (w, wo)) in with.iter().zip(&without).enumerate() {
+        assert!(w > wo, "microphone {ch}: {w} vs {wo}");
+    }
+    // Under the board (channels 2 and 3) the kitchen is heard at least 3 dB over the floor.
+    assert!(
+        with[2] > 1.4 * without[2] && with[3] > 1.4 * without[3],
+        "{with:?} {without:?}"
+    );
 }
 
 fn events() -> Events {
@@ -561,6 +619,7 @@ fn fracture_classes_sound_apart() {
     let (fibrous, _) = sound(&food(Fracture::Fibrous, 60.0));
     let (soft, soft_rms) = sound(&food(Fracture::Soft, 60.0));
     let (stiff, _) = sound(&food(Fracture::Crisp, 300.0));
+    let (layered, _) = sound(&food(Fracture::Layered, 60.0));
     eprintln!(
         "centroids: crisp {crisp:.0} Hz (stiff {stiff:.0}), fibrous {fibrous:.0}, soft {soft:.0}"
     );
@@ -569,7 +628,9 @@ fn fracture_classes_sound_apart() {
         "{crisp} {fibrous} {soft}"
     );
     assert!(stiff > 1.2 * crisp, "{stiff} vs {crisp}");
-    assert!(crisp_rms > 2.0 * soft_rms, "{crisp_rms} vs {soft_rms}");
+    // Soft tissue tears quietly; layers give in clusters of crisp clicks, at a crisp click's pitch.
+    assert!(crisp_rms > 5.0 * soft_rms, "{crisp_rms} vs {soft_rms}");
+    assert!((layered / crisp - 1.0).abs() < 0.25, "{layered} vs {crisp}");
 }
 
 /// The knife arm's vibration passes through the edge into a food the tongs hold, and the tong
@@ -598,11 +659,14 @@ fn a_held_food_rings_its_body_modes_in_the_tongs() {
             texture: 5e-6,
         };
         let mut engine = AudioEngine::new(&setup, &gains, [1.0, 1.0], Some(&food), None, noise);
-        let ch = setup
-            .mics
-            .iter()
-            .position(|m| m.name == "tong")
-            .expect("tong mic");
+        let mic = |name: &str| {
+            setup
+                .mics
+                .iter()
+                .position(|m| m.name == name)
+                .expect("the microphone")
+        };
+        let (ch, handle) = (mic("tong"), mic("knife_handle"));
         let n = setup.mics.len();
         let input = AcousticInput {
             knife: KnifeReport {
@@ -619,26 +683,41 @@ fn a_held_food_rings_its_body_modes_in_the_tongs() {
             food_width: 0.05,
             ..Default::default()
         };
-        let (mut out, mut x) = (Vec::new(), Vec::new());
+        let (mut out, mut x, mut h) = (Vec::new(), Vec::new(), Vec::new());
         for _ in 0..300 {
             out.clear();
             engine.render(&input, 0.001, &mut out);
             x.extend(out.chunks(n).map(|frame| f64::from(frame[ch])));
+            h.extend(out.chunks(n).map(|frame| f64::from(frame[handle])));
         }
-        let rms = (x.iter().map(|v| v * v).sum::<f64>() / x.len() as f64).sqrt();
-        (centroid_hz(&x), rms)
+        (x, h)
     };
-    let ((cl, low), (ch, high), (_, none)) = (
+    let rms = |x: &[f64]| (x.iter().map(|v| v * v).sum::<f64>() / x.len() as f64).sqrt();
+    // The runs draw the same noise: what a body adds is the difference, sample by sample.
+    let ((low, handle), (high, _), (none, _)) = (
         pressing(Some(300.0)),
         pressing(Some(1500.0)),
         pressing(None),
     );
+    let added = |x: &[f64]| {
+        x.iter()
+            .zip(&none)
+            .map(|(a, b)| a - b)
+            .collect::<Vec<f64>>()
+    };
+    let (low, high) = (added(&low), added(&high));
+    let (cl, ch) = (centroid_hz(&low), centroid_hz(&high));
     eprintln!(
-        "tong while the knife presses: 300 Hz body {cl:.0} Hz, 1500 Hz body {ch:.0} Hz; rms {low:.4} / {high:.4}, no body {none:.4}"
+        "tong while the knife presses, what the body adds: 300 Hz body {cl:.0} Hz, rms {:.5}; 1500 Hz body {ch:.0} Hz, rms {:.5}; the handle {:.5}",
+        rms(&low),
+        rms(&high),
+        rms(&handle)
     );
-    assert!(ch > 1.5 * cl, "{cl} vs {ch}");
-    // The motor's harmonics lie low: a low body mode rings loud with them.
-    assert!(low > 2.0 * none, "{low} vs {none}");
+    assert!(ch > 1.4 * cl, "{cl} vs {ch}");
+    assert!(rms(&low) > 1e-4, "the body is heard");
+    // A passive path passes no more than drives it: what the body adds stays below the knife's own
+    // vibration at its handle.
+    assert!(rms(&low) < rms(&handle) && rms(&high) < rms(&handle));
 }
 
 #[test]

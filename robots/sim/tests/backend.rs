@@ -369,6 +369,41 @@ fn hostile_setup_values_are_refused_naming_the_field() {
             "gain_spread_db",
         ),
         (
+            "mode_spread: 0.07,",
+            "mode_spread: 0.9,".into(),
+            "board.mode_spread",
+        ),
+        (
+            "yaw_deg: 10.0)",
+            "yaw_deg: 90.0)".into(),
+            "food_placement.yaw_deg",
+        ),
+        (
+            "spread: (0.01, 0.02)",
+            "spread: (0.01, NaN)".into(),
+            "food_placement.spread[1]",
+        ),
+        (
+            "events_per_s: 0.3",
+            "events_per_s: -1.0".into(),
+            "background.events_per_s",
+        ),
+        (
+            "level_dbfs: (-70.0, -55.0)",
+            "level_dbfs: (-50.0, -60.0)".into(),
+            "background.level_dbfs[1]",
+        ),
+        (
+            "Mode(hz: 2220.0, zeta: 0.012",
+            "Mode(hz: 21000.0, zeta: 0.012".into(),
+            "reaches the Nyquist frequency",
+        ),
+        (
+            "stiffness: 3.0e6,",
+            "stiffness: 0.0,".into(),
+            "board.alternatives[0].stiffness",
+        ),
+        (
             "faults: [],",
             "faults: [WrenchStall(arm: \"knife\", start: NaN, duration: None)],".into(),
             "faults[0].start",
