@@ -233,23 +233,28 @@ fn collect_label_and_train_refuse_bad_input_with_exit_2() {
 #[test]
 fn the_shipped_models_load_and_name_the_classes_the_trees_post() {
     let models = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models");
-    for (name, outputs) in [
-        ("slicenet", 6),
-        ("hitting", 3),
-        ("slicing", 5),
-        ("foodnet", 25),
-        ("regression", 2),
+    // The event nets take the paper's 220 inputs; FoodNet and the regression the 160 MFCC
+    // (models/README.md says why).
+    for (name, outputs, features, width) in [
+        ("slicenet", 6, "mfcc+forces", 220),
+        ("hitting", 3, "mfcc+forces", 220),
+        ("slicing", 5, "mfcc+forces", 220),
+        ("foodnet", 25, "mfcc", 160),
+        ("regression", 2, "mfcc", 160),
     ] {
         let model = sous_learned::Model::load(&models.join(format!("{name}.onnx")))
             .unwrap_or_else(|e| panic!("{name}: {e}"));
-        model.expect_inputs(220).unwrap();
+        model.expect_inputs(width).unwrap();
         let meta = model.metadata();
-        assert!(meta["sous.feature_set"].contains("mfcc+forces"), "{name}");
+        assert!(
+            meta["sous.feature_set"].contains(&format!("\"name\":\"{features}\"")),
+            "{name}"
+        );
         assert!(
             meta["sous.command"].starts_with(&format!("sous train {name} ")),
             "{name}"
         );
-        let rows = sous_learned::Matrix::zeros(2, 220);
+        let rows = sous_learned::Matrix::zeros(2, width);
         let out = model.predict(&rows).unwrap();
         assert_eq!(out.cols(), outputs, "{name}");
     }

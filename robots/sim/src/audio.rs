@@ -1420,7 +1420,9 @@ impl AudioEngine {
             1.0 - (-2.0 * PI * fc / fs).exp()
         };
         // The skin's own texture outside; inside, the flanks slide over cut cells (a few µm of wall
-        // roughness) at the sawing or the sinking speed, whichever is faster.
+        // roughness) at the sawing or the sinking speed, whichever is faster. [est] The reference
+        // low-passes at v/ℓ_c with a 0.1–1 mm contact patch, which would make every skin sound
+        // alike; the skin's correlation length (`texture_um`) sets it here instead.
         self.exc.scrape_coef_k = if k.embedded {
             cutoff(k.food_slip.max(k.crack_speed), 2e-6)
         } else {

@@ -453,6 +453,9 @@ impl FoodInstance {
         };
         let mut modes = Vec::new();
         if let Some(t) = self.wall {
+            // [est] A shell's flexural modes lie below its ring frequency and rise with the wall's
+            // thickness; these place the lowest of a thin pepper's near 0.4 of it (a thin ring's
+            // n = 2 mode is nearer 0.12: the shell's curvature in two directions stiffens it).
             // The plate wave speed √(E*/ρ), E* = E/(1 − ν²), sets the ring frequency.
             let ring = (self.e_star / self.density).sqrt() / (2.0 * PI * a);
             let thin = (t / a).sqrt();
