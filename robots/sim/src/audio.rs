@@ -806,7 +806,7 @@ impl Background {
 struct Scratch {
     knife_x: [f64; BLOCK],
     crackle: [f64; BLOCK],
-    /// The kitchen's background of each frame.
+    /// The kitchen's background of each frame; zeros throughout for a setup without one.
     background: [f64; BLOCK],
     /// The two motor noises of each frame (knife arm, tong arm).
     ego: [L2; BLOCK],
@@ -1250,9 +1250,6 @@ impl AudioEngine {
         // [est] The food's vibration reaches the tongs that squeeze it fully and the board it rests
         // on a little; the background is air- and table-borne, strongest under the board.
         let food_to_tong = self.exc.tong_coupling;
-        if self.exc.background.is_none() {
-            sc.background[..len].fill(0.0);
-        }
         for (ch, src) in self.sources.iter().enumerate() {
             let x = sc.chan_x[ch / 4][..len]
                 .iter_mut()

@@ -17,19 +17,47 @@ struct Take {
     fs: f64,
 }
 
+/// The sums of squares of `x`'s first difference and of `x`.
+fn square_sums(x: &[f64]) -> (f64, f64) {
+    let d: f64 = x.windows(2).map(|w| (w[1] - w[0]).powi(2)).sum();
+    let e: f64 = x.iter().map(|v| v.powi(2)).sum();
+    (d, e)
+}
+
+/// RMS of `x` (0 when empty).
+fn rms(x: &[f64]) -> f64 {
+    (x.iter().map(|v| v.powi(2)).sum::<f64>() / x.len().max(1) as f64).sqrt()
+}
+
+/// Spectral centroid estimate (Hz) from the square sums of a signal's difference `d` and of the
+/// signal `e` at `fs`: fs/(2π)·rms(Δx)/rms(x).
+fn centroid_of(d: f64, e: f64, fs: f64) -> f64 {
+    fs / (2.0 * std::f64::consts::PI) * (d / e.max(1e-30)).sqrt()
+}
+
+/// Spectral centroid estimate (Hz) of `x` at `fs`.
+fn centroid_hz(x: &[f64], fs: f64) -> f64 {
+    let (d, e) = square_sums(x);
+    centroid_of(d, e, fs)
+}
+
 impl Take {
+    /// Channel `ch`'s samples from `from` to `to` (clamped to what was recorded).
+    fn samples(&self, ch: usize, from: usize, to: usize) -> Vec<f64> {
+        let x = &self.channels[ch];
+        x[from.min(x.len())..to.min(x.len())]
+            .iter()
+            .map(|v| f64::from(*v))
+            .collect()
+    }
+
     fn rms(&self, ch: usize, from: usize, to: usize) -> f64 {
-        let x =
-            &self.channels[ch][from.min(self.channels[ch].len())..to.min(self.channels[ch].len())];
-        (x.iter().map(|v| (*v as f64).powi(2)).sum::<f64>() / x.len().max(1) as f64).sqrt()
+        rms(&self.samples(ch, from, to))
     }
 
     /// Spectral centroid estimate (Hz): fs/(2π)·rms(Δx)/rms(x).
     fn centroid(&self, ch: usize, from: usize, to: usize) -> f64 {
-        let x = &self.channels[ch][from..to.min(self.channels[ch].len())];
-        let d: f64 = x.windows(2).map(|w| ((w[1] - w[0]) as f64).powi(2)).sum();
-        let e: f64 = x.iter().map(|v| (*v as f64).powi(2)).sum();
-        self.fs / (2.0 * std::f64::consts::PI) * (d / e.max(1e-30)).sqrt()
+        centroid_hz(&self.samples(ch, from, to), self.fs)
     }
 
     fn first(&self, state: ContactState) -> Option<usize> {
@@ -163,10 +191,8 @@ fn the_kitchen_is_heard_most_under_the_board() {
         let s = sous_sim::SimBackend::new(setup, &dir, &options).expect("builds");
         let start = knife_start(&s);
         let take = stage(s, 4.0, |_, _| (start, 600.0));
-        let rms = take
-            .channels
-            .iter()
-            .map(|x| (x.iter().map(|v| f64::from(*v).powi(2)).sum::<f64>() / x.len() as f64).sqrt())
+        let rms = (0..take.channels.len())
+            .map(|ch| take.rms(ch, 0, usize::MAX))
             .collect::<Vec<_>>();
         (rms, bg)
     };
@@ -512,7 +538,7 @@ fn crackle_rms(skin_e_star: f64, crack_e_star: f64, crack_toughness: f64, crack_
         1.0,
         "knife_handle",
     );
-    (x.iter().map(|v| v * v).sum::<f64>() / x.len().max(1) as f64).sqrt()
+    rms(&x)
 }
 
 /// Half a second of microphone `mic` while a crack grows steadily through a food with the acoustics
@@ -563,13 +589,6 @@ fn crackle_samples(
     samples
 }
 
-/// Spectral centroid (Hz) of `x` at 44.1 kHz, from the power of its first difference against its own.
-fn centroid_hz(x: &[f64]) -> f64 {
-    let d: f64 = x.windows(2).map(|w| (w[1] - w[0]).powi(2)).sum();
-    let e: f64 = x.iter().map(|v| v * v).sum();
-    44_100.0 / (2.0 * std::f64::consts::PI) * (d / e.max(1e-30)).sqrt()
-}
-
 /// Each fracture class sounds as the reference describes it: crisp tissue snaps in bright clicks,
 /// fibres give in lower, longer bursts, soft tissue tears dully and quietly; stiffer cell walls ring
 /// higher.
@@ -586,8 +605,7 @@ fn fracture_classes_sound_apart() {
     // The crackle's own centroid and level: its power and its difference's power over those of the
     // same engine without a crack (the noise floor), without motor noise.
     let powers = |x: &[f64]| {
-        let d: f64 = x.windows(2).map(|w| (w[1] - w[0]).powi(2)).sum();
-        let e: f64 = x.iter().map(|v| v * v).sum();
+        let (d, e) = square_sums(x);
         (d, e, x.len() as f64)
     };
     let sound = |f: &FoodAcoustics| {
@@ -610,10 +628,7 @@ fn fracture_classes_sound_apart() {
             "knife_handle",
         ));
         let (d, e) = ((dw - d0).max(0.0), (ew - e0).max(1e-30));
-        (
-            44_100.0 / (2.0 * std::f64::consts::PI) * (d / e).sqrt(),
-            (e / n).sqrt(),
-        )
+        (centroid_of(d, e, 44_100.0), (e / n).sqrt())
     };
     let (crisp, crisp_rms) = sound(&food(Fracture::Crisp, 60.0));
     let (fibrous, _) = sound(&food(Fracture::Fibrous, 60.0));
@@ -692,7 +707,6 @@ fn a_held_food_rings_its_body_modes_in_the_tongs() {
         }
         (x, h)
     };
-    let rms = |x: &[f64]| (x.iter().map(|v| v * v).sum::<f64>() / x.len() as f64).sqrt();
     // The runs draw the same noise: what a body adds is the difference, sample by sample.
     let ((low, handle), (high, _), (none, _)) = (
         pressing(Some(300.0)),
@@ -706,7 +720,7 @@ fn a_held_food_rings_its_body_modes_in_the_tongs() {
             .collect::<Vec<f64>>()
     };
     let (low, high) = (added(&low), added(&high));
-    let (cl, ch) = (centroid_hz(&low), centroid_hz(&high));
+    let (cl, ch) = (centroid_hz(&low, 44_100.0), centroid_hz(&high, 44_100.0));
     eprintln!(
         "tong while the knife presses, what the body adds: 300 Hz body {cl:.0} Hz, rms {:.5}; 1500 Hz body {ch:.0} Hz, rms {:.5}; the handle {:.5}",
         rms(&low),
